@@ -1,0 +1,47 @@
+# evogait: every target builds .venv from environment.lock when it is missing.
+SHELL := /bin/bash
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+PROFILE ?= smoke
+SEEDS ?= 0
+export OMP_NUM_THREADS ?= 1
+export MKL_NUM_THREADS ?= 1
+
+.PHONY: help setup test test-all reproduce bench lint format clean-venv
+
+help: ## list the targets
+	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  %-10s %s\n", $$1, $$2}'
+
+$(STAMP): environment.lock pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -r environment.lock
+	$(PY) -m pip install --quiet --no-deps --no-build-isolation -e .
+	touch $(STAMP)
+
+setup: $(STAMP) ## create .venv from environment.lock
+
+test: $(STAMP) ## the test suite CI runs (smoke profile, no slow tests)
+	$(PY) -m pytest -m "not slow" -q
+
+test-all: $(STAMP) ## every test, the slow ones included
+	$(PY) -m pytest -q
+
+reproduce: $(STAMP) ## run the study: PROFILE=smoke|quick|paper SEEDS="0 1 2"
+	$(PY) -m evogait reproduce --profile $(PROFILE) --seeds $(SEEDS)
+
+bench: $(STAMP) ## print speed ratios measured side by side
+	$(PY) benchmarks/bench.py
+
+lint: $(STAMP) ## ruff check and format check
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
+
+format: $(STAMP) ## apply ruff's formatting and safe fixes
+	$(VENV)/bin/ruff format .
+	$(VENV)/bin/ruff check --fix .
+
+clean-venv: ## remove .venv
+	rm -rf $(VENV)

@@ -1,0 +1,209 @@
+"""The terrains of Fig. 4: a catalogue of named height profiles along x, built from boxes.
+
+Every terrain is a piecewise-linear height profile z(x), constant across y, on top of an infinite
+plane at z = 0. Flat pieces and stair treads become boxes standing on the plane; slopes become
+boxes tilted so that their top face runs along the profile. The robot starts at x = 0, facing +x,
+with 2 m of flat ground behind it, on the first piece of the profile.
+
+Combined terrains (Fig. 4b) repeat a unit N = 10 times; one unit is
+``flat l0 | ascent | plateau l2 | descent`` with l0 = 1 m, l2 = 1.65 m; a slope ascent or
+descent spans l1 = 1 m horizontally, a stair ascent or descent is two steps of rise h = 0.15 m
+on treads of l1 / 2. Both rise 2·h = 0.30 m, so a unit returns to its starting height. The paper
+gives l0, l1, l2, h and N but not how they combine: this reading is recorded in
+``docs/interpretations.md``.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+
+import numpy as np
+
+LEAD_IN_M = 2.0
+"""Flat ground behind the start position, so the robot never steps off the profile backwards."""
+WIDTH_M = 4.0
+"""Extent of every terrain across y (the robot walks along the centre line)."""
+FRICTION = 1.0
+"""Lateral friction coefficient of every terrain surface."""
+
+L0_M, L1_M, L2_M, STEP_RISE_M, UNITS = 1.0, 1.0, 1.65, 0.15, 10
+"""Fig. 4's combined-terrain parameters: l0, l1, l2, h and N."""
+STAIR_TREAD_M = L1_M / 2
+"""Tread of every stair in the catalogue (two steps over l1)."""
+STAIRS_COUNT = 10
+"""Number of steps of the basic stairs terrains."""
+SLOPE_LENGTH_M = 30.0
+"""Horizontal length of the basic slope terrains (more than any episode walks)."""
+
+
+@dataclass(frozen=True)
+class Piece:
+    """One linear piece of a profile: height goes from ``z_start_m`` to ``z_end_m`` over x."""
+
+    x_start_m: float
+    x_end_m: float
+    z_start_m: float
+    z_end_m: float
+
+
+@dataclass(frozen=True)
+class Terrain:
+    """A named height profile; ``pieces`` are contiguous in x and sorted."""
+
+    name: str
+    pieces: tuple[Piece, ...]
+
+    def height_m(self, x: np.ndarray | float, y: np.ndarray | float = 0.0) -> np.ndarray:
+        """Height of the terrain surface under (x, y); the plane (0 m) outside the profile."""
+        x = np.asarray(x, dtype=float)
+        z = np.zeros(np.broadcast(x, np.asarray(y)).shape)
+        for p in self.pieces:
+            inside = (x >= p.x_start_m) & (x < p.x_end_m)
+            frac = (x - p.x_start_m) / (p.x_end_m - p.x_start_m)
+            z = np.where(inside, p.z_start_m + frac * (p.z_end_m - p.z_start_m), z)
+        return z
+
+    def build(self, client) -> list[int]:
+        """Create the terrain's static bodies in a PyBullet client; returns their ids."""
+        bodies = [_plane(client)]
+        for p in self.pieces:
+            if p.z_start_m == p.z_end_m == 0.0:
+                continue
+            bodies.append(_piece_body(client, p))
+        return bodies
+
+
+def _plane(client) -> int:
+    shape = client.createCollisionShape(client.GEOM_PLANE)
+    body = client.createMultiBody(0, shape)
+    client.changeDynamics(body, -1, lateralFriction=FRICTION)
+    return body
+
+
+def _piece_body(client, p: Piece) -> int:
+    """A box whose top face is the piece: flat pieces stand on the plane, slopes are tilted."""
+    length = p.x_end_m - p.x_start_m
+    rise = p.z_end_m - p.z_start_m
+    if rise == 0.0:
+        half = [length / 2, WIDTH_M / 2, p.z_start_m / 2]
+        centre = [p.x_start_m + length / 2, 0.0, p.z_start_m / 2]
+        orientation = [0.0, 0.0, 0.0, 1.0]
+    else:
+        thickness = 0.2
+        slope_length = math.hypot(length, rise)
+        angle = math.atan2(rise, length)
+        half = [slope_length / 2, WIDTH_M / 2, thickness / 2]
+        normal = np.array([-math.sin(angle), 0.0, math.cos(angle)])
+        mid_top = np.array([p.x_start_m + length / 2, 0.0, p.z_start_m + rise / 2])
+        centre = list(mid_top - normal * thickness / 2)
+        orientation = client.getQuaternionFromEuler([0.0, -angle, 0.0])
+    shape = client.createCollisionShape(client.GEOM_BOX, halfExtents=half)
+    visual = client.createVisualShape(
+        client.GEOM_BOX, halfExtents=half, rgbaColor=[0.6, 0.6, 0.55, 1.0]
+    )
+    body = client.createMultiBody(0, shape, visual, centre, orientation)
+    client.changeDynamics(body, -1, lateralFriction=FRICTION)
+    return body
+
+
+class _ProfileBuilder:
+    """Appends pieces left to right, starting from the lead-in behind the robot."""
+
+    def __init__(self, start_height_m: float = 0.0):
+        self.x = -LEAD_IN_M
+        self.z = start_height_m
+        self.pieces: list[Piece] = []
+
+    def flat(self, length_m: float) -> _ProfileBuilder:
+        self.pieces.append(Piece(self.x, self.x + length_m, self.z, self.z))
+        self.x += length_m
+        return self
+
+    def slope(self, length_m: float, rise_m: float) -> _ProfileBuilder:
+        self.pieces.append(Piece(self.x, self.x + length_m, self.z, self.z + rise_m))
+        self.x += length_m
+        self.z += rise_m
+        return self
+
+    def stairs(self, steps: int, rise_m: float) -> _ProfileBuilder:
+        """``steps`` treads of ``STAIR_TREAD_M``, each ``rise_m`` above the last (< 0: down)."""
+        for _ in range(steps):
+            self.z += rise_m
+            self.flat(STAIR_TREAD_M)
+        return self
+
+
+UNIT_RISE_M = 2 * STEP_RISE_M
+ASCENTS = {
+    "up": lambda b: b.slope(L1_M, UNIT_RISE_M),
+    "down": lambda b: b.slope(L1_M, -UNIT_RISE_M),
+    "upstairs": lambda b: b.stairs(2, STEP_RISE_M),
+    "downstairs": lambda b: b.stairs(2, -STEP_RISE_M),
+}
+COMBINED = {
+    "up_downslope": ("up", "down"),
+    "up_downstairs": ("upstairs", "downstairs"),
+    "upslope_downstairs": ("up", "downstairs"),
+    "upstairs_downslope": ("upstairs", "down"),
+}
+"""The combined terrains of Fig. 4(b): (ascent, descent) of their unit."""
+
+
+def _combined(name: str) -> Terrain:
+    ascent, descent = COMBINED[name]
+    b = _ProfileBuilder().flat(LEAD_IN_M)
+    for _ in range(UNITS):
+        b.flat(L0_M)
+        ASCENTS[ascent](b)
+        b.flat(L2_M)
+        ASCENTS[descent](b)
+    return Terrain(name, tuple(b.pieces))
+
+
+def _slope(angle_deg: float) -> Terrain:
+    if not 0.0 < angle_deg < 45.0:
+        raise ValueError(f"slope angle must lie in (0, 45) degrees, got {angle_deg}")
+    rise = SLOPE_LENGTH_M * math.tan(math.radians(angle_deg))
+    pieces = _ProfileBuilder().flat(LEAD_IN_M + 1.0).slope(SLOPE_LENGTH_M, rise).pieces
+    return Terrain(f"slope_{angle_deg:g}", tuple(pieces))
+
+
+def _stairs(direction: str) -> Terrain:
+    total = STAIRS_COUNT * STEP_RISE_M
+    if direction == "up":
+        b = _ProfileBuilder().flat(LEAD_IN_M + 1.0).stairs(STAIRS_COUNT, STEP_RISE_M)
+    else:
+        b = _ProfileBuilder(total).flat(LEAD_IN_M + 1.0).stairs(STAIRS_COUNT, -STEP_RISE_M)
+    return Terrain(f"stairs_{direction}", tuple(b.pieces))
+
+
+CATALOGUE: tuple[str, ...] = (
+    "flat",
+    "slope_15",
+    "slope_20",
+    "stairs_up",
+    "stairs_down",
+    *COMBINED,
+)
+"""The named terrains of Fig. 4; ``slope_<degrees>`` accepts any angle in (0, 45)."""
+
+_SLOPE_NAME = re.compile(r"slope_(\d+(?:\.\d+)?)")
+
+
+def get_terrain(name: str) -> Terrain:
+    """The terrain called ``name``; an unknown name is an error that lists the catalogue."""
+    if name == "flat":
+        return Terrain("flat", ())
+    if name in COMBINED:
+        return _combined(name)
+    if name in ("stairs_up", "stairs_down"):
+        return _stairs(name.removeprefix("stairs_"))
+    match = _SLOPE_NAME.fullmatch(name)
+    if match:
+        return _slope(float(match.group(1)))
+    raise ValueError(
+        f"unknown terrain {name!r}; choose one of {list(CATALOGUE)} "
+        "(or slope_<degrees> for any angle in (0, 45))"
+    )

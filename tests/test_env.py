@@ -1,0 +1,184 @@
+"""§3's environment: registration, check_env, the observation layout, determinism, pushes."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import evogait  # noqa: F401  (registers the environment)
+from evogait.env import OBSERVATION_LAYOUT, EnvConfig, QuadrupedEnv, StandingReference
+from evogait.rewards import RewardWeights
+from evogait.robot import GO1
+
+
+def test_registered_and_passes_check_env():
+    env = gym.make("evogait/Quadruped-v0", config=EnvConfig(episode_steps=50))
+    check_env(env.unwrapped, skip_render_check=True)
+    env.close()
+
+
+@pytest.mark.parametrize("dim", [49, 37])
+def test_observation_dimensions(make_quadruped, dim):
+    env = make_quadruped(observation_dim=dim)
+    obs, _ = env.reset(seed=0)
+    assert obs.shape == (dim,) and env.observation_space.shape == (dim,)
+    assert sum(n for _, n, _ in OBSERVATION_LAYOUT) == 49
+    assert sum(n for name, n, _ in OBSERVATION_LAYOUT if name != "foot_positions") == 37
+
+
+def _blocks(obs):
+    out, start = {}, 0
+    for name, size, scale in OBSERVATION_LAYOUT:
+        out[name] = obs[start : start + size] / scale
+        start += size
+    return out
+
+
+def test_observation_layout_of_a_standing_robot(make_quadruped):
+    env = make_quadruped()
+    env.reset(seed=0)
+    for _ in range(50):
+        obs, *_ = env.step(np.zeros(12))
+    b = _blocks(obs)
+    np.testing.assert_allclose(b["base_linear_velocity"], 0, atol=0.01)
+    np.testing.assert_allclose(b["joint_velocities"], 0, atol=0.05)
+    np.testing.assert_allclose(b["roll_pitch_yaw"], 0, atol=0.02)
+    np.testing.assert_array_equal(b["foot_contacts"], 1)
+    forces = b["foot_contact_forces"].reshape(4, 3)
+    assert forces[:, 2].sum() == pytest.approx(1.0, abs=0.02)  # the feet carry the weight m·g
+    feet = b["foot_positions"].reshape(4, 3)
+    np.testing.assert_allclose(feet[:, 2], -0.25, atol=0.02)  # below the base
+    assert feet[0, 0] > 0 and feet[2, 0] < 0  # FR in front, RR behind
+    assert feet[0, 1] < 0 and feet[1, 1] > 0  # FR on the right, FL on the left
+
+
+def test_reward_terms_reported_and_summed(make_quadruped):
+    env = make_quadruped()
+    env.reset(seed=0)
+    _, reward, _, _, info = env.step(env.action_space.sample())
+    assert set(info["reward_terms"]) == set(RewardWeights().as_dict())
+    assert reward == pytest.approx(sum(info["reward_terms"].values()))
+
+
+def _rollout(env, seed, steps=60):
+    obs, _ = env.reset(seed=seed)
+    rng = np.random.default_rng(123)
+    trace = [obs]
+    rewards = []
+    for _ in range(steps):
+        obs, r, term, trunc, _ = env.step(rng.uniform(-1, 1, 12))
+        trace.append(obs)
+        rewards.append(r)
+        if term or trunc:
+            break
+    return np.array(trace), np.array(rewards)
+
+
+def test_seeded_resets_are_deterministic(make_quadruped):
+    env = make_quadruped(pushes=True)
+    a = _rollout(env, seed=7, steps=120)
+    b = _rollout(env, seed=7, steps=120)
+    other = make_quadruped(pushes=True)
+    c = _rollout(other, seed=7, steps=120)
+    for x, y in ((a, b), (a, c)):
+        np.testing.assert_array_equal(x[0], y[0])
+        np.testing.assert_array_equal(x[1], y[1])
+
+
+def test_pushes_follow_the_schedule(make_quadruped):
+    env = make_quadruped(pushes=True)
+    env.reset(seed=3)
+    forces = []
+    for _ in range(150):
+        *_, info = env.step(np.zeros(12))
+        forces.append(np.linalg.norm(info["push_force_n"]))
+    forces = np.array(forces)
+    # step k simulates [0.02k, 0.02(k+1)): off in the first second, on in the second, off again
+    assert np.all(forces[:49] == 0)
+    assert np.all((forces[50:99] >= 20) & (forces[50:99] <= 50))
+    assert np.all(forces[100:149] == 0)
+
+
+def test_truncation_at_episode_length(make_quadruped):
+    env = make_quadruped(episode_steps=5)
+    env.reset(seed=0)
+    for _ in range(4):
+        _, _, term, trunc, _ = env.step(np.zeros(12))
+        assert not (term or trunc)
+    _, _, term, trunc, info = env.step(np.zeros(12))
+    assert trunc and not term and info["termination_reason"] == "timeout"
+
+
+class _Crouch(StandingReference):
+    """Folds every leg as far as the knee allows: the body drops onto the ground."""
+
+    def joint_targets(self):
+        return np.tile([0.0, 2.0, -2.8], 4)
+
+
+def test_falling_over_terminates_with_a_reason(make_quadruped):
+    env = make_quadruped(reference=_Crouch(GO1))
+    env.reset(seed=0)
+    for _ in range(200):
+        _, _, term, _, info = env.step(np.zeros(12))
+        if term:
+            break
+    assert term and info["termination_reason"] in ("body_contact", "fall", "tilt")
+
+
+class _Recorder(StandingReference):
+    def __init__(self):
+        super().__init__(GO1)
+        self.calls = []
+
+    def reset(self):
+        self.calls.append("reset")
+
+    def advance(self, dt_s):
+        self.calls.append(dt_s)
+
+
+def test_reference_interface_is_driven_by_the_env(make_quadruped):
+    ref = _Recorder()
+    env = make_quadruped(reference=ref)
+    env.reset(seed=0)
+    env.step(np.zeros(12))
+    env.step(np.zeros(12))
+    assert ref.calls == ["reset", 0.02, 0.02]
+
+
+@pytest.mark.parametrize(
+    "overrides, message",
+    [
+        ({"observation_dim": 40}, "observation_dim must be one of"),
+        ({"terrain": "lava"}, "unknown terrain 'lava'"),
+        ({"robot": "spot"}, "unknown robot 'spot'"),
+        ({"substeps": 0}, "substeps must be positive"),
+        ({"push_force_range_n": (50.0, 20.0)}, "push_force_range_n"),
+    ],
+)
+def test_bad_parameters_are_clear_errors(overrides, message):
+    with pytest.raises(ValueError, match=message):
+        EnvConfig(**overrides)
+
+
+def test_config_round_trip_and_unknown_keys():
+    cfg = EnvConfig(terrain="slope_15", pushes=True)
+    assert EnvConfig.from_dict(cfg.to_dict()) == cfg
+    with pytest.raises(ValueError, match=r"unknown EnvConfig fields \['speed'\]"):
+        EnvConfig.from_dict({"speed": 1.0})
+
+
+def test_bad_action_shape(make_quadruped):
+    env = make_quadruped()
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"action must have shape \(12,\)"):
+        env.step(np.zeros(3))
+
+
+def test_render_rgb_array():
+    env = QuadrupedEnv(EnvConfig(), render_mode="rgb_array")
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.shape == (240, 320, 3) and frame.dtype == np.uint8 and frame.std() > 0
+    env.close()
