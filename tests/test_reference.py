@@ -1,0 +1,104 @@
+"""Reference Action Generator (Algorithm 1): joint targets, stance schedule, parameters."""
+
+import numpy as np
+import pytest
+
+from evogait.cpg import GAIT_PERIOD_S
+from evogait.reference import NUM_MARKER_PARAMETERS, ReferenceGenerator
+from evogait.robot import A1, GO1, GO1_JOINT_LIMITS_RAD
+from evogait.trajectory import initial_markers
+
+PERIOD_S = GAIT_PERIOD_S
+
+
+@pytest.fixture(scope="module")
+def go1_reference():
+    return ReferenceGenerator.for_robot(GO1)
+
+
+def test_targets_periodic_in_t(go1_reference):
+    np.testing.assert_allclose(
+        go1_reference.joint_targets_at(0.0), go1_reference.joint_targets_at(PERIOD_S), atol=1e-12
+    )
+    t = np.linspace(0, PERIOD_S, 40)
+    assert go1_reference.joint_targets_at(t).shape == (40, 12)
+    assert go1_reference.foot_offsets_at(t).shape == (40, 4, 2)
+
+
+def test_zero_offsets_stay_within_joint_limits(go1_reference):
+    q = go1_reference.joint_targets_at(np.linspace(0, PERIOD_S, 201)).reshape(-1, 4, 3)
+    for j, name in enumerate(("abduction", "hip", "knee")):
+        low, high = GO1_JOINT_LIMITS_RAD[name]
+        assert np.all((q[..., j] > low) & (q[..., j] < high)), name
+
+
+def test_stance_schedule_is_a_trot():
+    ref = ReferenceGenerator.for_robot(GO1)
+    ref.reset()
+    schedule = []
+    steps = round(2 * PERIOD_S / 0.02)  # two whole periods
+    for _ in range(steps):
+        ref.advance(0.02)
+        schedule.append(ref.stance())
+    s = np.array(schedule)
+    assert s.shape == (steps, 4) and s.dtype == bool
+    np.testing.assert_array_equal(s[:, 0], s[:, 3])  # FR with RL
+    np.testing.assert_array_equal(s[:, 1], s[:, 2])  # FL with RR
+    assert np.mean(s[:, 0] != s[:, 1]) > 0.6  # the pairs differ most of the time
+    assert np.mean(s[:, 0]) == pytest.approx(0.6, abs=0.05)  # stance is 60 % of the cycle
+
+
+def test_advance_one_period_returns_to_start():
+    ref = ReferenceGenerator.for_robot(A1, startup_s=0.0)
+    ref.reset()
+    start = ref.joint_targets()
+    assert start.shape == (12,)
+    np.testing.assert_allclose(start, ref.joint_targets_at(0.0), atol=1e-9)
+    for _ in range(round(PERIOD_S / 0.02)):
+        ref.advance(0.02)
+    np.testing.assert_allclose(ref.joint_targets(), start, atol=1e-5)
+
+
+def test_startup_blends_from_the_standing_pose():
+    ref = ReferenceGenerator.for_robot(GO1)
+    ref.reset()
+    np.testing.assert_allclose(ref.joint_targets(), GO1.standing_pose_rad, atol=1e-9)
+    steps = round(ref.startup_s / 0.02)
+    for _ in range(steps):
+        ref.advance(0.02)
+    np.testing.assert_allclose(ref.joint_targets(), ref.joint_targets_at(steps * 0.02), atol=1e-5)
+
+
+def test_reset_restarts_the_cycle(go1_reference):
+    go1_reference.reset()
+    start = go1_reference.joint_targets()
+    go1_reference.advance(0.13)
+    assert not np.allclose(go1_reference.joint_targets(), start)
+    go1_reference.reset()
+    np.testing.assert_array_equal(go1_reference.joint_targets(), start)
+
+
+def test_with_parameters_changes_targets(go1_reference):
+    assert go1_reference.parameter_vector.shape == (NUM_MARKER_PARAMETERS,) == (12,)
+    np.testing.assert_array_equal(go1_reference.parameter_vector, 0.0)
+    v = np.random.default_rng(0).normal(0, 0.02, 12)
+    other = go1_reference.with_parameters(v)
+    np.testing.assert_array_equal(other.parameter_vector, v)
+    np.testing.assert_allclose(other.markers(), initial_markers() + v.reshape(6, 2))
+    t = np.linspace(0, PERIOD_S, 20)
+    assert np.abs(other.joint_targets_at(t) - go1_reference.joint_targets_at(t)).max() > 0.01
+    np.testing.assert_array_equal(go1_reference.parameter_vector, 0.0)  # original untouched
+
+
+def test_feet_follow_the_markers(go1_reference):
+    # FR at time 0 is at phase 0, i.e. marker p2.
+    np.testing.assert_allclose(
+        go1_reference.foot_offsets_at(0.0)[0], go1_reference.markers()[1], atol=0.005
+    )
+
+
+def test_bad_parameter_vector_rejected(go1_reference):
+    with pytest.raises(ValueError):
+        go1_reference.with_parameters(np.zeros(11))
+    with pytest.raises(ValueError):
+        go1_reference.with_parameters(np.full(12, np.nan))
