@@ -15,8 +15,8 @@ open-loop walk down to 0.39 m/s, the closest to V_d = 0.5 m/s among the periods 
 (0.4 / 0.45 / 0.5 s, see docs/interpretations.md).
 
 Convergence: linearising the radius about R gives d(r − R)/dt = −2αμ·(r − R), a time constant
-1/(2αR²). α = 200 s⁻¹ makes it 62.5 ms ≈ T/6, so an off-cycle start is within 1 % of the radius after
-about one period (from r = R/2 or r = 2R).
+1/(2αR²). α = 200 s⁻¹ makes it 62.5 ms ≈ T/6, so an off-cycle start is within 1 % of the
+radius after about one period (from r = R/2 or r = 2R).
 
 The four legs share one oscillator and read it rotated by their trot offset (FR and RL in phase,
 FL and RR half a period later), which is the "j = 1..4" of Eq. (7)-(8).

@@ -85,6 +85,9 @@ class EnvConfig:
     """Joint increment for a policy action of 1."""
     spawn_clearance_m: float = 0.01
     """Extra height over Table 2's 0.26 m at spawn, so the feet start just above the ground."""
+    initial_joint_noise_rad: float = 0.0
+    """Uniform noise added to each joint of the standing pose at reset (evaluation episodes
+    use it to differ from one another; training starts from the exact pose)."""
     max_tilt_rad: float = math.radians(60.0)
     """Roll or pitch beyond this ends the episode (fall)."""
     min_base_height_m: float = 0.12
@@ -236,7 +239,9 @@ class QuadrupedEnv(gym.Env):
             *(c.getJointInfo(self._body, j)[8:10] for j in self._joint_ids), strict=True
         )
         self._joint_lower, self._joint_upper = np.array(lower), np.array(upper)
-        for j, q in zip(self._joint_ids, self.robot.standing_pose_rad, strict=True):
+        noise = self.config.initial_joint_noise_rad
+        pose = self.robot.standing_pose_rad + self.np_random.uniform(-noise, noise, NUM_JOINTS)
+        for j, q in zip(self._joint_ids, pose, strict=True):
             c.resetJointState(self._body, j, q)
         c.setJointMotorControlArray(
             self._body, self._joint_ids, c.VELOCITY_CONTROL, forces=[0.0] * NUM_JOINTS

@@ -1,0 +1,262 @@
+"""The results store: one folder per run under ``results/runs/<run-id>/``, written atomically.
+
+A run folder holds ``config.json`` (the resolved configuration), ``provenance.json`` (commit,
+package versions, machine, profile, seed, wall time, status), ``episodes.csv`` (one row per
+training episode, every reward term summed), ``candidates.csv`` (every fitness evaluation of every
+reference update), ``references.json`` (the reference chosen at each update), ``policy.pt`` (the
+final policy's ``state_dict``, loadable with ``torch.load(weights_only=True)``), ``summary.json``
+(written last: its presence marks a complete run) and, while training, ``checkpoint/``.
+Nothing is pickled: JSON, CSV, ``.npz`` without objects and torch state dicts.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import shutil
+import subprocess
+import sys
+import tempfile
+from collections.abc import Callable
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+RESULTS_ENV_VAR = "EVOGAIT_RESULTS"
+
+
+class CorruptRunError(RuntimeError):
+    """A run folder that cannot be trusted; it is reported, never reused or deleted."""
+
+
+def results_root(root: str | Path | None = None) -> Path:
+    """The store's root: ``root``, else ``$EVOGAIT_RESULTS``, else ``results/`` in the repo."""
+    if root is not None:
+        return Path(root)
+    return Path(os.environ.get(RESULTS_ENV_VAR, REPO_ROOT / "results"))
+
+
+def _atomic(path: Path, write: Callable[[Path], None]) -> None:
+    """Write through a temporary file in the same folder, then rename over ``path``."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(fd)
+    try:
+        write(Path(tmp))
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def write_json(path: Path, data: Any) -> None:
+    _atomic(path, lambda p: p.write_text(json.dumps(data, indent=2, sort_keys=True) + "\n"))
+
+
+def read_json(path: Path) -> Any:
+    try:
+        return json.loads(path.read_text())
+    except FileNotFoundError:
+        raise CorruptRunError(f"{path} is missing") from None
+    except json.JSONDecodeError as e:
+        raise CorruptRunError(f"{path} is not valid JSON ({e})") from None
+
+
+def write_table(path: Path, rows: list[dict[str, Any]]) -> None:
+    _atomic(path, lambda p: pd.DataFrame(rows).to_csv(p, index=False))
+
+
+def read_table(path: Path) -> pd.DataFrame:
+    """A CSV table of the store; an empty frame when the file has no rows yet."""
+    if not path.exists():
+        return pd.DataFrame()
+    try:
+        return pd.read_csv(path)
+    except pd.errors.EmptyDataError:
+        return pd.DataFrame()
+    except (pd.errors.ParserError, UnicodeDecodeError) as e:
+        raise CorruptRunError(f"{path} is not a readable CSV table ({e})") from None
+
+
+def write_arrays(path: Path, arrays: dict[str, np.ndarray]) -> None:
+    def write(p: Path) -> None:
+        with open(p, "wb") as f:
+            np.savez(f, **arrays)
+
+    _atomic(path, write)
+
+
+def read_arrays(path: Path) -> dict[str, np.ndarray]:
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            return {k: data[k] for k in data.files}
+    except (OSError, ValueError) as e:
+        raise CorruptRunError(f"{path} is not a readable array file ({e})") from None
+
+
+def provenance(profile: str, seed: int) -> dict[str, Any]:
+    """Where and with what a run was computed."""
+    packages = ("numpy", "torch", "stable_baselines3", "gymnasium", "pybullet", "pandas")
+    return {
+        "commit": _git("rev-parse", "HEAD"),
+        "uncommitted_changes": bool(_git("status", "--porcelain", "--untracked-files=no")),
+        "python": sys.version.split()[0],
+        "packages": {name: _version(name) for name in packages},
+        "machine": {
+            "platform": platform.platform(),
+            "processor": platform.processor() or platform.machine(),
+            "cpu_count": os.cpu_count(),
+        },
+        "profile": profile,
+        "seed": seed,
+    }
+
+
+def _git(*args: str) -> str | None:
+    try:
+        out = subprocess.run(
+            ["git", *args], cwd=REPO_ROOT, capture_output=True, text=True, check=True, timeout=10
+        )
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return out.stdout.strip()
+
+
+def _version(name: str) -> str | None:
+    try:
+        return metadata.version(name)
+    except metadata.PackageNotFoundError:
+        return None
+
+
+class RunFolder:
+    """One run's folder in the store."""
+
+    CONFIG = "config.json"
+    PROVENANCE = "provenance.json"
+    EPISODES = "episodes.csv"
+    CANDIDATES = "candidates.csv"
+    REFERENCES = "references.json"
+    POLICY = "policy.pt"
+    SUMMARY = "summary.json"
+    CHECKPOINT = "checkpoint"
+
+    def __init__(self, root: str | Path | None, run_id: str):
+        self.run_id = run_id
+        self.path = results_root(root) / "runs" / run_id
+
+    def file(self, name: str) -> Path:
+        return self.path / name
+
+    @property
+    def exists(self) -> bool:
+        return self.path.exists()
+
+    @property
+    def complete(self) -> bool:
+        return self.file(self.SUMMARY).exists()
+
+    def create(self, config: dict[str, Any], profile: str, seed: int) -> None:
+        """Start a new run folder with its configuration and provenance."""
+        self.path.mkdir(parents=True, exist_ok=True)
+        write_json(self.file(self.CONFIG), config)
+        write_json(
+            self.file(self.PROVENANCE),
+            {**provenance(profile, seed), "status": "running", "wall_time_s": 0.0},
+        )
+
+    def check_config(self, config: dict[str, Any]) -> None:
+        """The folder must hold exactly this configuration, else it is not this run."""
+        stored = read_json(self.file(self.CONFIG))
+        if stored != json.loads(json.dumps(config)):
+            raise CorruptRunError(
+                f"{self.file(self.CONFIG)} does not match the requested run {self.run_id}; "
+                "the folder was changed by hand or belongs to another version of the code. "
+                "Move it away to recompute the run."
+            )
+
+    def update_provenance(self, **fields: Any) -> None:
+        write_json(self.file(self.PROVENANCE), {**self.provenance(), **fields})
+
+    def provenance(self) -> dict[str, Any]:
+        return read_json(self.file(self.PROVENANCE))
+
+    def config(self) -> dict[str, Any]:
+        return read_json(self.file(self.CONFIG))
+
+    def summary(self) -> dict[str, Any]:
+        if not self.complete:
+            raise CorruptRunError(f"run {self.run_id} is not complete (no {self.SUMMARY})")
+        return read_json(self.file(self.SUMMARY))
+
+    def episodes(self) -> pd.DataFrame:
+        return read_table(self.file(self.EPISODES))
+
+    def candidates(self) -> pd.DataFrame:
+        return read_table(self.file(self.CANDIDATES))
+
+    def references(self) -> list[dict[str, Any]]:
+        path = self.file(self.REFERENCES)
+        return read_json(path) if path.exists() else []
+
+    # -- checkpoints: a folder swapped in whole, its state.json written last --------------------
+    @property
+    def checkpoint_path(self) -> Path:
+        return self.path / self.CHECKPOINT
+
+    def write_checkpoint(self, write: Callable[[Path], None]) -> None:
+        """``write(folder)`` fills a fresh folder, which then replaces the checkpoint."""
+        new = self.path / f"{self.CHECKPOINT}.new"
+        old = self.path / f"{self.CHECKPOINT}.old"
+        shutil.rmtree(new, ignore_errors=True)
+        new.mkdir(parents=True)
+        write(new)
+        if not (new / "state.json").exists():
+            raise RuntimeError("a checkpoint must end by writing state.json")
+        shutil.rmtree(old, ignore_errors=True)
+        if self.checkpoint_path.exists():
+            os.replace(self.checkpoint_path, old)
+        os.replace(new, self.checkpoint_path)
+        shutil.rmtree(old, ignore_errors=True)
+
+    def latest_checkpoint(self) -> Path | None:
+        """The newest complete checkpoint folder (also one left by a crash mid-swap), or None."""
+        for name in (self.CHECKPOINT, f"{self.CHECKPOINT}.old"):
+            folder = self.path / name
+            if (folder / "state.json").exists():
+                return folder
+        return None
+
+    def remove_checkpoint(self) -> None:
+        for name in (self.CHECKPOINT, f"{self.CHECKPOINT}.old", f"{self.CHECKPOINT}.new"):
+            shutil.rmtree(self.path / name, ignore_errors=True)
+
+
+def list_runs(root: str | Path | None = None) -> pd.DataFrame:
+    """One row per run folder: id, group, terrain, algorithm, seed, profile, status, wall time."""
+    rows = []
+    runs = results_root(root) / "runs"
+    for folder in sorted(runs.iterdir()) if runs.exists() else []:
+        if not folder.is_dir():
+            continue
+        run = RunFolder(root, folder.name)
+        row: dict[str, Any] = {"run_id": folder.name}
+        try:
+            cfg, prov = run.config(), run.provenance()
+            row.update({k: cfg[k] for k in ("group", "terrain", "algorithm", "seed", "profile")})
+            status = (
+                "complete"
+                if run.complete
+                else ("resumable" if run.latest_checkpoint() else "started")
+            )
+            row.update(status=status, wall_time_s=prov.get("wall_time_s"))
+            row["steps"] = prov.get("steps_done")
+        except (CorruptRunError, KeyError) as e:
+            row.update(status=f"corrupt: {e}")
+        rows.append(row)
+    return pd.DataFrame(rows)

@@ -1,0 +1,87 @@
+"""The figure panels of ``evogait.plots`` draw what they promise; ``save_figure`` writes files."""
+
+import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
+import pytest
+from matplotlib.axes import Axes
+
+from evogait import plots
+from evogait.reference import ReferenceGenerator
+from evogait.robot import GO1, NUM_JOINTS
+
+matplotlib.use("Agg")
+
+
+@pytest.fixture(autouse=True)
+def _close_figures():
+    yield
+    plt.close("all")
+
+
+@pytest.fixture(scope="module")
+def reference():
+    return ReferenceGenerator.for_robot(GO1)
+
+
+def test_foot_trajectory_draws_rbfn_curve_marker_curve_and_markers(reference):
+    ax = plots.plot_foot_trajectory(reference, label="φ0")
+    assert isinstance(ax, Axes)
+    rbfn, curve, markers = ax.lines
+    assert rbfn.get_label() == "φ0"
+    assert curve.get_linestyle() == "--"
+    assert markers.get_marker() == "o"
+    np.testing.assert_allclose(np.column_stack(markers.get_data()), reference.markers())
+    assert len({line.get_color() for line in ax.lines}) == 1
+
+
+def test_foot_trajectory_without_markers_onto_given_axes(reference):
+    _, ax = plt.subplots()
+    assert plots.plot_foot_trajectory(reference, ax=ax, show_markers=False) is ax
+    plots.plot_foot_trajectory(reference.with_parameters(np.full(12, 0.01)), ax=ax)
+    assert len(ax.lines) == 4
+
+
+def test_front_leg_joint_references_reference_only(reference):
+    ax = plots.plot_front_leg_joint_references(reference, duration_s=1.0)
+    assert isinstance(ax, Axes)
+    assert len(ax.lines) == 4
+    times = ax.lines[0].get_xdata()
+    assert times[0] == 0.0 and times[-1] == pytest.approx(1.0)
+    knee_fl = reference.joint_targets_at(times)[:, 5]
+    np.testing.assert_allclose(ax.lines[3].get_ydata(), knee_fl)
+
+
+def test_front_leg_joint_references_with_actual_motion(reference):
+    time_s = np.linspace(0.0, 2.0, 101)
+    actual = {"time_s": time_s, "joint_positions_rad": reference.joint_targets_at(time_s) + 0.05}
+    _, ax = plt.subplots()
+    assert plots.plot_front_leg_joint_references(reference, ax=ax, actual=actual) is ax
+    assert len(ax.lines) == 8
+    light, dark = ax.lines[0], ax.lines[1]
+    assert light.get_color() == dark.get_color()
+    assert light.get_alpha() < 1.0 and dark.get_alpha() is None
+
+
+def test_front_leg_joint_references_rejects_misshapen_actual(reference):
+    bad = {"time_s": np.zeros(5), "joint_positions_rad": np.zeros((5, NUM_JOINTS - 1))}
+    with pytest.raises(ValueError, match="joint_positions_rad"):
+        plots.plot_front_leg_joint_references(reference, actual=bad)
+
+
+def test_save_figure_writes_png_and_svg(tmp_path, reference):
+    ax = plots.plot_foot_trajectory(reference)
+    folder = tmp_path / "figures"
+    paths = plots.save_figure(ax.figure, "fig3", folder)
+    assert paths == [folder / "fig3.png", folder / "fig3.svg"]
+    assert paths[0].read_bytes().startswith(b"\x89PNG")
+    assert "<svg" in paths[1].read_text()
+    assert sorted(p.name for p in folder.iterdir()) == ["fig3.png", "fig3.svg"]
+
+
+def test_save_figure_defaults_to_results_figures(tmp_path, monkeypatch, reference):
+    monkeypatch.setenv("EVOGAIT_RESULTS", str(tmp_path))
+    ax = plots.plot_foot_trajectory(reference)
+    paths = plots.save_figure(ax.figure, "fig3")
+    assert [p.parent for p in paths] == [tmp_path / "figures"] * 2
+    assert all(p.is_file() for p in paths)

@@ -1,0 +1,154 @@
+"""Algorithm 3 under the smoke profile: groups, schedule, locking, buffer, determinism, resume."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import torch
+
+from evogait.experiments import GROUPS, PROFILES, make_run_config
+from evogait.store import CorruptRunError, RunFolder, list_runs
+from evogait.training import Trainer, UpdatePlan, train
+
+
+@pytest.mark.parametrize("group", sorted(GROUPS))
+def test_every_group_trains_under_smoke(tmp_path, group):
+    config = make_run_config(group, "flat", 0, "smoke")
+    folder = train(config, root=tmp_path, progress=False)
+    summary = folder.summary()
+    assert summary["training_steps"] == PROFILES["smoke"].total_steps
+    episodes = folder.episodes()
+    assert len(episodes) == summary["episodes"] > 0
+    assert {f"reward_{t}" for t in ("velocity", "energy", "base_motion")} <= set(episodes)
+    weights = torch.load(folder.file(RunFolder.POLICY), weights_only=True)
+    assert any(k.startswith("actor") for k in weights)
+    references = folder.references()
+    if GROUPS[group].reference_update is None:
+        assert references == [] and summary["ec_transitions"] == 0
+    else:
+        # §4.3: first update at first_update_step, then every update_every_steps
+        assert [r["step"] for r in references] == UpdatePlan(config).update_steps() == [100, 200]
+        candidates = folder.candidates()
+        per_update = 1 + PROFILES["smoke"].ec_generations * PROFILES["smoke"].ec_candidates
+        assert len(candidates) == 2 * per_update
+        assert candidates["transitions"].sum() == summary["ec_transitions"]
+        total = summary["training_steps"] + summary["ec_transitions"]
+        assert summary["replay_buffer_size"] == total
+    prov = folder.provenance()
+    assert prov["status"] == "complete" and prov["profile"] == "smoke" and prov["seed"] == 0
+    assert prov["packages"]["stable_baselines3"] and prov["wall_time_s"] > 0
+
+
+def test_reference_update_locks_the_policy_and_fills_the_buffer(tmp_path):
+    config = make_run_config(2, "flat", 0, "smoke")
+    folder = RunFolder(tmp_path, config.run_id)
+    folder.create(config.to_dict(), "smoke", 0)
+    trainer = Trainer(config, folder, progress=False)
+    trainer.model.learn(100, callback=trainer.recorder, reset_num_timesteps=False)
+    before = {k: v.clone() for k, v in trainer.model.policy.state_dict().items()}
+    size = trainer.model.replay_buffer.size()
+    trainer.update_reference(100)
+    after = trainer.model.policy.state_dict()
+    assert all(torch.equal(before[k], after[k]) for k in before)  # bit-equal
+    added = sum(c["transitions"] for c in trainer.candidates)
+    assert trainer.model.replay_buffer.size() == size + added == size + trainer.ec_transitions
+    trainer.close()
+
+
+def test_same_seed_gives_identical_metrics(tmp_path):
+    config = make_run_config(2, "flat", 3, "smoke")
+    a = train(config, root=tmp_path / "a", progress=False)
+    b = train(config, root=tmp_path / "b", progress=False)
+    assert a.episodes().equals(b.episodes())
+    assert a.candidates().equals(b.candidates())
+
+
+def test_a_killed_run_resumes_and_matches_an_uninterrupted_one(tmp_path):
+    config = make_run_config(2, "flat", 1, "smoke")
+    reference = train(config, root=tmp_path / "whole", progress=False)
+    root = tmp_path / "killed"
+    script = (
+        "from evogait.experiments import make_run_config; from evogait.training import train; "
+        f"train(make_run_config(2, 'flat', 1, 'smoke'), root={str(root)!r}, progress=False)"
+    )
+    proc = subprocess.Popen(
+        [sys.executable, "-c", script], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+    )
+    folder = RunFolder(root, config.run_id)
+    deadline = time.time() + 120
+    while folder.latest_checkpoint() is None and proc.poll() is None and time.time() < deadline:
+        time.sleep(0.05)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert not folder.complete and folder.latest_checkpoint() is not None
+    resumed = train(config, root=root, progress=False)
+    assert resumed.complete
+    assert resumed.episodes().equals(reference.episodes())
+    assert resumed.candidates().equals(reference.candidates())
+    assert resumed.summary()["replay_buffer_size"] == reference.summary()["replay_buffer_size"]
+
+
+def test_a_complete_run_is_skipped(tmp_path):
+    config = make_run_config(1, "flat", 0, "smoke")
+    folder = train(config, root=tmp_path, progress=False)
+    stamp = folder.file(RunFolder.SUMMARY).stat().st_mtime_ns
+    train(config, root=tmp_path, progress=False)
+    assert folder.file(RunFolder.SUMMARY).stat().st_mtime_ns == stamp
+    runs = list_runs(tmp_path)
+    assert list(runs["status"]) == ["complete"] and runs["run_id"][0] == config.run_id
+
+
+def test_a_tampered_run_folder_is_refused_not_reused(tmp_path):
+    config = make_run_config(1, "flat", 0, "smoke")
+    folder = train(config, root=tmp_path, progress=False)
+    cfg = json.loads(folder.file(RunFolder.CONFIG).read_text())
+    cfg["seed"] = 99
+    folder.file(RunFolder.CONFIG).write_text(json.dumps(cfg))
+    with pytest.raises(CorruptRunError, match="does not match the requested run"):
+        train(config, root=tmp_path, progress=False)
+    folder.file(RunFolder.CONFIG).write_text("{not json")
+    with pytest.raises(CorruptRunError, match="not valid JSON"):
+        train(config, root=tmp_path, progress=False)
+    assert folder.file(RunFolder.SUMMARY).exists()  # nothing was deleted
+    assert "corrupt" in list_runs(tmp_path)["status"][0]
+
+
+def test_a_truncated_checkpoint_table_is_reported(tmp_path):
+    config = make_run_config(2, "flat", 0, "smoke")
+    folder = RunFolder(tmp_path, config.run_id)
+    folder.create(config.to_dict(), "smoke", 0)
+    trainer = Trainer(config, folder, progress=False)
+    trainer.model.learn(100, callback=trainer.recorder, reset_num_timesteps=False)
+    trainer._end_training_episode()
+    trainer.update_reference(100)
+    trainer.checkpoint()
+    trainer.close()
+    folder.file(RunFolder.CANDIDATES).write_text("update,step\n")
+    with pytest.raises(CorruptRunError, match="candidates.csv has 0 rows"):
+        train(config, root=tmp_path, progress=False)
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        ((9, "flat", 0, "smoke"), r"unknown group 9; choose one of \[0, 1, 2, 3, 4, 5\]"),
+        ((2, "mars", 0, "smoke"), "unknown terrain 'mars'"),
+        ((2, "flat", 0, "huge"), r"unknown profile 'huge'; choose one of \['paper', 'quick'"),
+    ],
+)
+def test_bad_names_are_clear_errors(args, message):
+    with pytest.raises(ValueError, match=message):
+        make_run_config(*args)
+
+
+def test_run_id_depends_on_the_resolved_config():
+    a = make_run_config(2, "flat", 0, "smoke")
+    assert a.run_id.startswith("g2-flat-sac-s0-smoke-")
+    assert a.run_id == make_run_config(2, "flat", 0, "smoke").run_id
+    assert a.run_id != make_run_config(2, "flat", 0, "smoke", desired_speed_m_s=1.5).run_id
+    assert np.all([c.isalnum() or c in "-_." for c in a.run_id])
