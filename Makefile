@@ -23,14 +23,19 @@ $(STAMP): environment.lock pyproject.toml
 
 setup: $(STAMP) ## create .venv from environment.lock
 
-test: $(STAMP) ## the test suite CI runs (smoke profile, no slow tests)
+test: $(STAMP) ## what CI runs: unit tests, every notebook under nbval, a smoke reproduce (temporary store)
 	$(PY) -m pytest -m "not slow" -q
+	@store=$$(mktemp -d) && trap 'rm -rf "$$store"' EXIT && \
+	  echo "notebooks under nbval, store $$store" && \
+	  EVOGAIT_RESULTS=$$store $(PY) -m pytest --nbval-lax -q -p no:cacheprovider notebooks/ && \
+	  echo "make reproduce PROFILE=smoke into $$store/smoke" && \
+	  $(PY) -m evogait reproduce --profile smoke --results "$$store/smoke"
 
 test-all: $(STAMP) ## every test, the slow ones included
 	$(PY) -m pytest -q
 
-reproduce: $(STAMP) ## run the study: PROFILE=smoke|quick|paper SEEDS="0 1 2"
-	$(PY) -m evogait reproduce --profile $(PROFILE) --seeds $(SEEDS)
+reproduce: $(STAMP) ## the study: PROFILE=smoke|quick|paper SEEDS="0 1 2" ONLY="g2-flat ..."
+	$(PY) -m evogait reproduce --profile $(PROFILE) --seeds $(SEEDS) $(if $(ONLY),--only $(ONLY))
 
 bench: $(STAMP) ## print speed ratios measured side by side
 	$(PY) benchmarks/bench.py

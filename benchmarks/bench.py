@@ -3,19 +3,31 @@
 Environment: control steps/s of ``QuadrupedEnv`` against a bare PyBullet loop that steps the
 same robot with the same substeps and the same PD law, and reads nothing else. The two are timed
 in alternation, several rounds each, and the median of each is compared.
+
+Training: training steps/s of a group-2 run (Algorithm 3 with one reference update, its
+fitness episodes included in the time) against stable-baselines3 SAC alone with the same
+hyperparameters on a null environment of the same dimensions.
 """
 
 from __future__ import annotations
 
 import statistics
+import tempfile
 import time
+from dataclasses import replace
 
+import gymnasium as gym
 import numpy as np
 import pybullet
+import torch
 from pybullet_utils.bullet_client import BulletClient
+from stable_baselines3.common.vec_env import DummyVecEnv
 
 from evogait.env import EnvConfig, QuadrupedEnv
+from evogait.experiments import make_run_config
 from evogait.robot import get_robot
+from evogait.store import RunFolder
+from evogait.training import Trainer, make_model
 
 STEPS_PER_ROUND = 300
 ROUNDS = 5
@@ -77,5 +89,66 @@ def bench_environment() -> None:
     print(f"  ratio env / bare        : {env_rate / bare_rate:8.2f}  (target >= 0.6)")
 
 
+class NullEnv(gym.Env):
+    """Observation and action spaces of the 49-D environment; does nothing."""
+
+    def __init__(self, episode_steps: int):
+        self.observation_space = gym.spaces.Box(-10.0, 10.0, (49,), dtype=np.float32)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (12,), dtype=np.float32)
+        self._episode_steps, self._t = episode_steps, 0
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self._t = 0
+        return np.zeros(49, dtype=np.float32), {}
+
+    def step(self, action):
+        self._t += 1
+        return np.zeros(49, dtype=np.float32), 0.0, False, self._t >= self._episode_steps, {}
+
+
+TRAIN_STEPS = 1500
+WARMUP_STEPS = 300
+
+
+def bench_training() -> None:
+    torch.set_num_threads(1)
+    config = make_run_config(2, "flat", 0, "quick")
+    schedule = replace(
+        config.schedule,
+        total_steps=TRAIN_STEPS,
+        learning_starts=WARMUP_STEPS,
+        first_update_step=TRAIN_STEPS // 2,
+        update_every_steps=10 * TRAIN_STEPS,
+        ec_generations=1,
+        ec_candidates=5,
+        ec_steps=100,
+        buffer_size=20_000,
+        checkpoint_every_steps=10 * TRAIN_STEPS,
+    )
+    config = replace(config, schedule=schedule)
+    with tempfile.TemporaryDirectory() as root:
+        folder = RunFolder(root, config.run_id)
+        folder.create(config.to_dict(), config.profile, config.seed)
+        trainer = Trainer(config, folder, progress=False)
+        start = time.perf_counter()
+        trainer.run()
+        framework_rate = TRAIN_STEPS / (time.perf_counter() - start)
+        ec = trainer.ec_transitions
+        trainer.close()
+    null = make_model(config, DummyVecEnv([lambda: NullEnv(config.env.episode_steps)]))
+    start = time.perf_counter()
+    null.learn(TRAIN_STEPS)
+    null_rate = TRAIN_STEPS / (time.perf_counter() - start)
+    print(
+        f"training: {TRAIN_STEPS} steps ({WARMUP_STEPS} random), 2x{schedule.hidden_units} tanh, "
+        f"batch {schedule.batch_size}, 1 torch thread; one reference update ({ec} GA steps)"
+    )
+    print(f"  SB3 SAC on a null env   : {null_rate:8.1f} training steps/s")
+    print(f"  evogait group 2 (GA in) : {framework_rate:8.1f} training steps/s")
+    print(f"  ratio framework / null  : {framework_rate / null_rate:8.2f}  (target >= 0.8)")
+
+
 if __name__ == "__main__":
     bench_environment()
+    bench_training()

@@ -47,6 +47,12 @@ def main(argv: list[str] | None = None) -> int:
     _add_run_arguments(p_eval)
     p_eval.add_argument("--episodes", type=int, default=10)
     p_eval.add_argument("--duration", type=float, default=20.0, help="seconds per episode")
+    p_repro = sub.add_parser("reproduce", help="train the study's grid, render every notebook")
+    p_repro.add_argument("--profile", default="smoke", help=f"one of {sorted(PROFILES)}")
+    p_repro.add_argument("--seeds", type=int, nargs="+", default=[0])
+    p_repro.add_argument("--only", nargs="*", default=[], help="run-id substrings to select")
+    p_repro.add_argument("--no-analysis", action="store_true", help="train only")
+    p_repro.add_argument("--results", default=None)
     args = parser.parse_args(argv)
 
     try:
@@ -55,6 +61,10 @@ def main(argv: list[str] | None = None) -> int:
 
             folder = train(_config(args), root=args.results)
             print(json.dumps(folder.summary(), indent=2))
+        elif args.command == "reproduce":
+            from .pipeline import reproduce
+
+            reproduce(args.profile, args.seeds, args.results, args.only, not args.no_analysis)
         elif args.command == "runs":
             from .store import list_runs
 

@@ -1,9 +1,18 @@
 """§4.6: deterministic rollouts of a stored run (its final policy and reference) and the walking
-measures computed from them."""
+measures computed from them: speed tracking, the power of Eq. (12), the wide stability margin
+(WSM), the disturbance test, per-step traces and a gait video.
+
+Centre of gravity: ``rollout`` records the whole body's centre of mass (``com_position_m``), the
+mass-weighted mean of every link's centre of mass read from PyBullet after each step; traces
+without it (hand-made ones) fall back to the base position, which is the trunk's centre of mass.
+"""
 
 from __future__ import annotations
 
+import math
+from collections.abc import Mapping
 from dataclasses import replace
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -12,19 +21,48 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 
 from .env import EnvConfig, QuadrupedEnv
 from .experiments import RunConfig
-from .store import CorruptRunError, RunFolder, read_json
+from .reference import ReferenceGenerator
+from .robot import JOINTS_PER_LEG, LEG_NAMES, NUM_JOINTS, get_robot
+from .store import CorruptRunError, RunFolder, atomic_write, read_json, write_json
+from .terrain import get_terrain
 from .training import base_reference, make_model
 
+PAPER_AVERAGE_SPEEDS_M_S: dict[float, float] = {0.5: 0.59, 1.5: 1.64, 2.5: 2.49}
+"""§4.6 / Fig. 6(c): the paper's average speeds after training at each desired speed."""
 
-def load_policy(config: RunConfig, root=None):
-    """The final policy and reference of a complete run; a missing or incomplete run is an
-    error that says so."""
+DIAGONALS: tuple[tuple[int, int], tuple[int, int]] = (
+    (LEG_NAMES.index("FR"), LEG_NAMES.index("RL")),
+    (LEG_NAMES.index("FL"), LEG_NAMES.index("RR")),
+)
+"""The support polygon's two diagonals, FR–RL and FL–RR, as leg indices."""
+
+VIDEO_RENDER_EVERY_STEPS = 2
+"""``record_video`` renders one frame every this many control steps (0.04 s: 25 frames/s)."""
+
+
+def _complete_run(config: RunConfig, root=None) -> RunFolder:
+    """The folder of a complete run holding exactly ``config``; otherwise a ``CorruptRunError``
+    that names the run."""
     folder = RunFolder(root, config.run_id)
     if not folder.exists:
         raise CorruptRunError(f"no run {config.run_id} in {folder.path.parent}")
     folder.check_config(config.to_dict())
     if not folder.complete:
         raise CorruptRunError(f"run {config.run_id} is not complete; train it first")
+    return folder
+
+
+def load_reference(config: RunConfig, root=None) -> ReferenceGenerator:
+    """The final reference (v_a of ``reference.json``) of a complete run."""
+    folder = _complete_run(config, root)
+    params = np.array(read_json(folder.file("reference.json"))["parameters"])
+    return base_reference(config.env).with_parameters(params)
+
+
+def load_policy(config: RunConfig, root=None):
+    """The final policy and reference of a complete run; a missing or incomplete run is an
+    error that says so."""
+    folder = _complete_run(config, root)
     light = replace(config, schedule=replace(config.schedule, buffer_size=1))
     env = QuadrupedEnv(config.env, base_reference(config.env))
     model = make_model(light, DummyVecEnv([lambda: env]))
@@ -33,47 +71,172 @@ def load_policy(config: RunConfig, root=None):
     except (OSError, RuntimeError) as e:
         raise CorruptRunError(f"{folder.file(RunFolder.POLICY)} is unreadable ({e})") from None
     model.policy.load_state_dict(weights)
-    params = np.array(read_json(folder.file("reference.json"))["parameters"])
     env.close()
-    return model, base_reference(config.env).with_parameters(params)
+    return model, load_reference(config, root)
+
+
+TRACE_KEYS = (
+    "time_s",
+    "base_position_m",
+    "base_velocity_m_s",
+    "roll_pitch_yaw_rad",
+    "joint_positions_rad",
+    "joint_velocities_rad_s",
+    "joint_targets_rad",
+    "torques_nm",
+    "power_w",
+    "foot_positions_m",
+    "contacts",
+    "push_force_n",
+)
+"""The per-step entries of the environment's ``info`` that ``rollout`` records."""
+
+
+def _centre_of_mass(env: QuadrupedEnv, masses: np.ndarray) -> np.ndarray:
+    """The whole body's centre of mass (3,) in the world: the masses of the base (first) and of
+    every link weighted by their centres of mass. Reads the environment's PyBullet client and
+    body directly (``_client``, ``_body``): the environment's ``info`` has no CoM."""
+    c, body = env._client, env._body
+    links = c.getLinkStates(body, list(range(len(masses) - 1)))
+    positions = np.array([c.getBasePositionAndOrientation(body)[0]] + [s[0] for s in links])
+    return masses @ positions / masses.sum()
+
+
+def _episode(
+    model, reference, env_config: EnvConfig, steps: int, seed: int, render_every: int = 0
+) -> tuple[dict[str, np.ndarray], list[tuple[float, np.ndarray]]]:
+    """One deterministic episode: the per-step trace and, when ``render_every`` > 0, the frames
+    (time, RGB image) of the start and of every ``render_every``-th step after it."""
+    env = QuadrupedEnv(
+        replace(env_config, episode_steps=steps),
+        reference,
+        render_mode="rgb_array" if render_every else None,
+    )
+    frames: list[tuple[float, np.ndarray]] = []
+    try:
+        obs, info = env.reset(seed=seed)
+        client, body = env._client, env._body
+        masses = np.array(
+            [client.getDynamicsInfo(body, i)[0] for i in range(-1, client.getNumJoints(body))]
+        )
+        trace: dict[str, list] = {k: [] for k in (*TRACE_KEYS, "com_position_m")}
+        start = info["base_position_m"].copy()
+        reason = None
+        for step in range(steps):
+            if render_every and step % render_every == 0:
+                frames.append((step * env_config.control_period_s, env.render()))
+            action, _ = model.predict(obs, deterministic=True)
+            obs, _, terminated, truncated, info = env.step(action)
+            for k in TRACE_KEYS:
+                trace[k].append(info[k])
+            trace["com_position_m"].append(_centre_of_mass(env, masses))
+            if terminated or truncated:
+                reason = info["termination_reason"]
+                if render_every and terminated:
+                    frames.append((info["time_s"], env.render()))
+                break
+    finally:
+        env.close()
+    out = {k: np.asarray(v) for k, v in trace.items()}
+    out["start_position_m"] = start
+    out["termination_reason"] = np.array(reason or "")
+    return out, frames
 
 
 def rollout(
     model, reference, env_config: EnvConfig, steps: int, seed: int = 0
 ) -> dict[str, np.ndarray]:
-    """One deterministic episode of ``steps`` control steps (or until it ends), per-step traces."""
-    env = QuadrupedEnv(replace(env_config, episode_steps=steps), reference)
-    obs, info = env.reset(seed=seed)
-    keys = (
-        "time_s",
-        "base_position_m",
-        "base_velocity_m_s",
-        "roll_pitch_yaw_rad",
-        "joint_positions_rad",
-        "joint_velocities_rad_s",
-        "joint_targets_rad",
-        "torques_nm",
-        "power_w",
-        "foot_positions_m",
-        "contacts",
-        "push_force_n",
+    """One deterministic episode of ``steps`` control steps (or until it ends), per-step traces:
+    the ``TRACE_KEYS`` of the environment's ``info`` and the body's ``com_position_m``."""
+    return _episode(model, reference, env_config, steps, seed)[0]
+
+
+# -- §4.6's measures ---------------------------------------------------------------------------
+def power_w(torques_nm: np.ndarray, joint_velocities_rad_s: np.ndarray) -> np.ndarray:
+    """Eq. (12): p_w = Σ_legs Σ_joints |τ_ij·q̇_ij| [W], over the trailing joint axes.
+
+    Both arrays have shape (..., 12) (joint order) or (..., 4, 3) (leg, joint); the result has
+    the leading shape (a scalar for one instant, (n,) for a time series).
+    """
+    tau = np.asarray(torques_nm, dtype=float)
+    dq = np.asarray(joint_velocities_rad_s, dtype=float)
+    if tau.shape != dq.shape:
+        raise ValueError(f"torques {tau.shape} and joint velocities {dq.shape} differ in shape")
+    if tau.shape[-2:] == (len(LEG_NAMES), JOINTS_PER_LEG):
+        axes: int | tuple[int, int] = (-2, -1)
+    elif tau.ndim >= 1 and tau.shape[-1] == NUM_JOINTS:
+        axes = -1
+    else:
+        raise ValueError(
+            f"power needs (..., {NUM_JOINTS}) or (..., {len(LEG_NAMES)}, {JOINTS_PER_LEG}) "
+            f"arrays, got {tau.shape}"
+        )
+    return np.sum(np.abs(tau * dq), axis=axes)
+
+
+def _diagonal_intersection(feet: np.ndarray) -> np.ndarray:
+    """Where the lines FR–RL and FL–RR cross; the mean of the feet when they are parallel."""
+    (a, c), (b, d) = DIAGONALS
+    p, r = feet[a], feet[c] - feet[a]
+    q, s = feet[b], feet[d] - feet[b]
+    cross = r[0] * s[1] - r[1] * s[0]
+    if abs(cross) <= 1e-9 * max(float(np.linalg.norm(r) * np.linalg.norm(s)), 1e-12):
+        return feet.mean(axis=0)
+    qp = q - p
+    return p + (qp[0] * s[1] - qp[1] * s[0]) / cross * r
+
+
+def wide_stability_margin_m(com_xy: np.ndarray, foot_xy: np.ndarray, contacts: np.ndarray) -> float:
+    """§4.6's wide stability margin d [m]: the horizontal distance from the projection of the
+    centre of gravity ``com_xy`` (2,) to the centre of the support polygon of the feet
+    ``foot_xy`` (4, 2) (world x, y; legs FR, FL, RR, RL) that are down (``contacts`` (4,) > 0.5).
+    Smaller is more stable.
+
+    The paper defines d for a support polygon with two diagonals, i.e. four feet down. With fewer
+    feet this reproduction uses:
+    - 4 feet: the intersection of the diagonals FR–RL and FL–RR (taken as lines, so a non-convex
+      quadrilateral has one too); parallel or zero-length diagonals: the mean of the four feet;
+    - 3 feet: the centroid of the support triangle;
+    - 2 feet (a trot's diagonal pair, or any other pair): the closest point of the segment
+      between them, so d is the distance to the support line, 0 on it;
+    - 1 or 0 feet (no support polygon), or a non-finite input: NaN.
+    Degenerate polygons never raise.
+    """
+    com = np.asarray(com_xy, dtype=float).reshape(2)
+    feet = np.asarray(foot_xy, dtype=float).reshape(len(LEG_NAMES), 2)
+    down = np.asarray(contacts, dtype=float).reshape(len(LEG_NAMES)) > 0.5
+    n = int(down.sum())
+    if n < 2 or not (np.all(np.isfinite(com)) and np.all(np.isfinite(feet[down]))):
+        return math.nan
+    if n == 4:
+        centre = _diagonal_intersection(feet)
+    elif n == 3:
+        centre = feet[down].mean(axis=0)
+    else:
+        a, b = feet[down]
+        ab = b - a
+        length2 = float(ab @ ab)
+        t = 0.0 if length2 == 0.0 else float(np.clip((com - a) @ ab / length2, 0.0, 1.0))
+        centre = a + t * ab
+    return float(np.linalg.norm(com - centre))
+
+
+def centre_of_mass_m(trace: Mapping[str, np.ndarray]) -> np.ndarray:
+    """(n, 3) the body's centre of mass per step: ``com_position_m``, else the base position."""
+    return np.asarray(trace.get("com_position_m", trace["base_position_m"]), dtype=float)
+
+
+def wsm_trace_m(trace: Mapping[str, np.ndarray]) -> np.ndarray:
+    """(n,) the WSM of every step of a trace (NaN where fewer than two feet are down)."""
+    com = centre_of_mass_m(trace)
+    feet = np.asarray(trace["foot_positions_m"], dtype=float)
+    contacts = np.asarray(trace["contacts"], dtype=float)
+    return np.array(
+        [
+            wide_stability_margin_m(c[:2], f[:, :2], k)
+            for c, f, k in zip(com, feet, contacts, strict=True)
+        ]
     )
-    trace: dict[str, list] = {k: [] for k in keys}
-    start = info["base_position_m"].copy()
-    reason = None
-    for _ in range(steps):
-        action, _ = model.predict(obs, deterministic=True)
-        obs, _, terminated, truncated, info = env.step(action)
-        for k in keys:
-            trace[k].append(info[k])
-        if terminated or truncated:
-            reason = info["termination_reason"]
-            break
-    env.close()
-    out = {k: np.asarray(v) for k, v in trace.items()}
-    out["start_position_m"] = start
-    out["termination_reason"] = np.array(reason or "")
-    return out
 
 
 def average_forward_speed(trace: dict[str, np.ndarray]) -> float:
@@ -108,3 +271,152 @@ def walking_test(
         "mean_speed_m_s": float(np.mean(speeds)),
         "speeds_m_s": [round(s, 3) for s in speeds],
     }
+
+
+def walking_measures(trace: Mapping[str, np.ndarray]) -> dict[str, Any]:
+    """§4.6's numbers of one trace: duration, distance along +x, average speed, mean power
+    (Eq. 12, per-step values), mean WSM over the steps where it is defined, whether it fell."""
+    wsm = np.asarray(trace["wsm_m"]) if "wsm_m" in trace else wsm_trace_m(trace)
+    defined = np.isfinite(wsm)
+    reason = str(trace["termination_reason"])
+    return {
+        "duration_s": float(trace["time_s"][-1]),
+        "distance_m": float(trace["base_position_m"][-1, 0] - trace["start_position_m"][0]),
+        "average_speed_m_s": average_forward_speed(trace),
+        "mean_power_w": float(np.mean(trace["power_w"])),
+        "mean_wsm_m": float(np.mean(wsm[defined])) if defined.any() else math.nan,
+        "wsm_defined_fraction": float(np.mean(defined)),
+        "fell": reason not in ("timeout", ""),
+        "termination_reason": reason,
+    }
+
+
+def _rotation_from_rpy(rpy: np.ndarray) -> np.ndarray:
+    """(n, 3, 3) base → world rotations from PyBullet's (roll, pitch, yaw): Rz·Ry·Rx."""
+    roll, pitch, yaw = (np.asarray(rpy, dtype=float)[:, i] for i in range(3))
+    cr, sr, cp, sp, cy, sy = (f(a) for a in (roll, pitch, yaw) for f in (np.cos, np.sin))
+    return np.stack(
+        [
+            np.stack([cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr], axis=-1),
+            np.stack([sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr], axis=-1),
+            np.stack([-sp, cp * sr, cp * cr], axis=-1),
+        ],
+        axis=-2,
+    )
+
+
+def foot_positions_in_hip_frames(trace: Mapping[str, np.ndarray], robot: str = "go1") -> np.ndarray:
+    """(n, 4, 3) each foot relative to its leg's abduction axis, in the base frame (the frame of
+    the reference's foot offsets, Fig. 6(e)): x forward, z up."""
+    rotation = _rotation_from_rpy(trace["roll_pitch_yaw_rad"])
+    feet = np.asarray(trace["foot_positions_m"], dtype=float)
+    base = np.asarray(trace["base_position_m"], dtype=float)
+    in_base = np.einsum("nji,nkj->nki", rotation, feet - base[:, None, :])
+    legs = get_robot(robot).legs
+    hips = np.stack([legs.hip_position_m(leg) for leg in range(len(LEG_NAMES))])
+    return in_base - hips
+
+
+def evaluate_run(
+    config: RunConfig,
+    root=None,
+    desired_speed: float | None = None,
+    pushes: bool | None = None,
+    duration_s: float = 6.0,
+    seed: int = 0,
+) -> dict[str, np.ndarray]:
+    """§4.6's test of a complete run: one deterministic episode of ``duration_s`` seconds of its
+    final policy on its reference and terrain; ``rollout``'s trace plus ``wsm_m`` (n,),
+    ``terrain_height_m`` (n,) under the base, ``foot_positions_hip_m`` (n, 4, 3) and the final
+    reference's ``reference_parameters``. ``power_w`` (n,) is Eq. (12) averaged over each
+    step's substeps.
+
+    ``pushes`` (None: the run's own setting) switches §4.6's external pushes on or off.
+    ``desired_speed`` (None: the run's) changes V_d of the rewards only: the policy does not
+    observe V_d, so the speed-tracking test uses the runs trained at each speed.
+    A missing or incomplete run raises ``CorruptRunError`` naming the run.
+    """
+    if not duration_s > 0:
+        raise ValueError(f"duration_s must be positive, got {duration_s}")
+    model, reference = load_policy(config, root)
+    overrides: dict[str, Any] = {}
+    if desired_speed is not None:
+        overrides["desired_speed_m_s"] = float(desired_speed)
+    if pushes is not None:
+        overrides["pushes"] = bool(pushes)
+    env_config = replace(config.env, **overrides)
+    steps = max(1, round(duration_s / env_config.control_period_s))
+    trace = rollout(model, reference, env_config, steps, seed=seed)
+    trace["wsm_m"] = wsm_trace_m(trace)
+    base = trace["base_position_m"]
+    trace["terrain_height_m"] = get_terrain(env_config.terrain).height_m(base[:, 0], base[:, 1])
+    trace["foot_positions_hip_m"] = foot_positions_in_hip_frames(trace, env_config.robot)
+    trace["reference_parameters"] = reference.parameter_vector
+    return trace
+
+
+def record_video(
+    config: RunConfig,
+    root=None,
+    path: str | Path = "gait.gif",
+    duration_s: float = 4.0,
+    fps: int = 25,
+    seed: int = 0,
+) -> int:
+    """A gait video of a complete run's final policy as an animated GIF at ``path`` (written
+    atomically): a frame of ``env.render()`` at the start and every ``VIDEO_RENDER_EVERY_STEPS``
+    control steps, stamped with the time, shown at ``fps`` frames per second (25 is real time),
+    plus the last state if the robot falls. Returns the number of frames."""
+    from PIL import Image, ImageDraw
+
+    if not duration_s > 0 or not fps > 0:
+        raise ValueError(f"duration_s and fps must be positive, got {duration_s} and {fps}")
+    model, reference = load_policy(config, root)
+    steps = max(1, round(duration_s / config.env.control_period_s))
+    _, frames = _episode(
+        model, reference, config.env, steps, seed, render_every=VIDEO_RENDER_EVERY_STEPS
+    )
+    images = []
+    for time_s, rgb in frames:
+        image = Image.fromarray(np.ascontiguousarray(rgb))
+        ImageDraw.Draw(image).text((6, 6), f"t = {time_s:.2f} s", fill=(0, 0, 0))
+        images.append(image)
+
+    def write(tmp: Path) -> None:
+        images[0].save(
+            tmp,
+            format="GIF",
+            save_all=True,
+            append_images=images[1:],
+            duration=round(1000 / fps),
+            loop=0,
+        )
+
+    atomic_write(Path(path), write)
+    return len(images)
+
+
+def _jsonable(value: Any) -> Any:
+    """``value`` with NaN and infinities as None and numpy scalars as Python numbers."""
+    if isinstance(value, Mapping):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def record_numbers(path: str | Path, values: Mapping[str, Any]) -> dict[str, Any]:
+    """Merge ``values`` into the JSON object at ``path`` (created when missing), atomically, and
+    return the merged record: notebooks 06 and 08 both write into ``walking_<profile>.json``,
+    each its own keys. NaN is written as null."""
+    path = Path(path)
+    record = read_json(path) if path.exists() else {}
+    if not isinstance(record, dict):
+        raise CorruptRunError(f"{path} does not hold a JSON object")
+    record.update(_jsonable(values))
+    write_json(path, record)
+    return record

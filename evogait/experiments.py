@@ -231,3 +231,38 @@ def make_run_config(
         schedule=schedule,
         env=env,
     )
+
+
+FIG5_TERRAINS = (
+    "flat",
+    "slope_15",
+    "slope_20",
+    "up_downslope",
+    "up_downstairs",
+    "upslope_downstairs",
+    "upstairs_downslope",
+)
+"""The terrains of Fig. 5(a): basic slopes and the combined terrains of Fig. 4(b)."""
+UPDATE_RULE_TERRAINS = ("flat", "up_downslope")
+"""§4.4 compares the update rules (groups 2, 3, 4) on these two terrains."""
+SPEED_TRACKING_SPEEDS_M_S = (0.5, 1.5, 2.5)
+"""§4.6's desired speeds."""
+WALKING_TERRAINS = ("flat", "upslope_downstairs")
+"""§4.6 evaluates walking (Fig. 6) on these terrains."""
+
+
+def study_grid(profile: str, seeds: tuple[int, ...] = (0,)) -> list[RunConfig]:
+    """Every run the study needs, per seed: groups 0, 1, 2, 5 on the Fig. 5 terrains (Fig. 5b-e,
+    Fig. 8-9, Fig. 11), groups 3 and 4 on the update-rule terrains (Fig. 5f), DDPG and TD3 in
+    group 2 on flat ground (Table 5), group 2 at 1.5 and 2.5 m/s and with pushes (Fig. 6b-g)."""
+    runs: list[RunConfig] = []
+    for seed in seeds:
+        runs += [make_run_config(g, t, seed, profile) for g in (0, 1, 2, 5) for t in FIG5_TERRAINS]
+        runs += [make_run_config(g, t, seed, profile) for g in (3, 4) for t in UPDATE_RULE_TERRAINS]
+        runs += [make_run_config(2, "flat", seed, profile, a) for a in ("ddpg", "td3")]
+        runs += [
+            make_run_config(2, "flat", seed, profile, desired_speed_m_s=v)
+            for v in SPEED_TRACKING_SPEEDS_M_S[1:]
+        ]
+        runs.append(make_run_config(2, "flat", seed, profile, pushes=True))
+    return runs

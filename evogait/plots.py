@@ -7,20 +7,19 @@ SVG into ``results/figures/`` (or a given folder).
 
 from __future__ import annotations
 
-import os
-import tempfile
 from collections.abc import Mapping
 from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
+import pandas as pd
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from evogait.reference import ReferenceGenerator
-from evogait.robot import JOINTS_PER_LEG, LEG_NAMES, NUM_JOINTS
-from evogait.store import results_root
-from evogait.trajectory import MARKER_PHASES, sample
+from evogait.robot import JOINTS_PER_LEG, LEG_NAMES, NUM_JOINTS, side_sign
+from evogait.store import atomic_write, results_root
+from evogait.trajectory import MARKER_PHASES, nominal_foot_position, sample
 
 FIGURE_FORMATS: tuple[str, ...] = ("png", "svg")
 """The files ``save_figure`` writes for every figure."""
@@ -109,6 +108,48 @@ def plot_front_leg_joint_references(
     return ax
 
 
+def plot_training_curve(
+    curve: pd.DataFrame, ax: Axes | None = None, label: str = "", color: str | None = None
+) -> Axes:
+    """Fig. 5(b)-(d), (f): episode return over training steps, mean across seeds with its 95 %
+    bootstrap interval shaded where more than one seed exists (``analysis.training_curve``)."""
+    ax = _axes(ax)
+    (line,) = ax.plot(curve["step"], curve["mean"], label=label, color=color)
+    if curve["seeds"].max() > 1:
+        ax.fill_between(
+            curve["step"],
+            curve["low"],
+            curve["high"],
+            color=line.get_color(),
+            alpha=0.2,
+            linewidth=0,
+        )
+    ax.set_xlabel("training step")
+    ax.set_ylabel("episode reward")
+    return ax
+
+
+def plot_group_averages(table: pd.DataFrame, ax: Axes | None = None) -> Axes:
+    """Fig. 5(e): final reward per terrain (rows) and group (columns) as grouped bars."""
+    ax = _axes(ax)
+    table.plot.bar(ax=ax, rot=30)
+    ax.set_xlabel("")
+    ax.set_ylabel("final reward")
+    ax.legend(title="group", fontsize="small")
+    return ax
+
+
+def plot_reward_constituents(shares: pd.DataFrame, ax: Axes | None = None) -> Axes:
+    """Fig. 11: each reward term's share of the total absolute reward over training, stacked."""
+    ax = _axes(ax)
+    ax.stackplot(shares.index, shares.to_numpy().T, labels=list(shares.columns), alpha=0.85)
+    ax.set_xlabel("training step")
+    ax.set_ylabel("share of |reward|")
+    ax.set_ylim(0, 1)
+    ax.legend(fontsize="small", loc="upper right")
+    return ax
+
+
 def save_figure(fig: Figure, name: str, folder: str | Path | None = None) -> list[Path]:
     """Write ``fig`` as ``<name>.png`` and ``<name>.svg`` into ``folder`` (when None or empty,
     ``figures/`` under the store's root), each atomically; returns the paths."""
@@ -117,14 +158,7 @@ def save_figure(fig: Figure, name: str, folder: str | Path | None = None) -> lis
     paths = []
     for fmt in FIGURE_FORMATS:
         path = target / f"{name}.{fmt}"
-        fd, tmp = tempfile.mkstemp(dir=target, prefix=f".{path.name}.", suffix=".tmp")
-        os.close(fd)
-        try:
-            fig.savefig(tmp, format=fmt, bbox_inches="tight")
-            os.replace(tmp, path)
-        finally:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
+        atomic_write(path, lambda tmp, fmt=fmt: fig.savefig(tmp, format=fmt, bbox_inches="tight"))
         paths.append(path)
     return paths
 
@@ -135,3 +169,236 @@ def _axes(ax: Axes | None) -> Axes:
         return ax
     _, new = plt.subplots()
     return new
+
+
+# -- §4.6 walking performance (Figs. 6-9) ------------------------------------------------------
+# The panels take traces: mappings of per-step arrays as ``evaluation.evaluate_run`` returns
+# them (``time_s``, ``roll_pitch_yaw_rad``, ``power_w``, ``wsm_m``, ...), one per condition.
+
+Trace = Mapping[str, np.ndarray]
+
+POWER_WINDOW_S = 0.4
+"""Fig. 6(f)/(m), 8: power is shown as a trailing mean over one gait period (T = 0.4 s); Fig. 7
+shows the per-step ("instantaneous") value."""
+
+
+def trailing_mean(values: np.ndarray, window: int) -> np.ndarray:
+    """The mean of each value and the ``window`` − 1 before it (fewer at the start)."""
+    values = np.asarray(values, dtype=float)
+    if window <= 1 or len(values) == 0:
+        return values.copy()
+    sums = np.cumsum(np.concatenate([[0.0], values]))
+    ends = np.arange(1, len(values) + 1)
+    starts = np.maximum(0, ends - window)
+    return (sums[ends] - sums[starts]) / (ends - starts)
+
+
+def _com_height_m(trace: Trace) -> np.ndarray:
+    com = trace.get("com_position_m", trace["base_position_m"])
+    return np.asarray(com, dtype=float)[:, 2]
+
+
+def _axes_column(axes, rows: int, width: float = 8.0, height: float = 2.0) -> np.ndarray:
+    """``axes`` as an array, or a new figure's column of ``rows`` Axes sharing x."""
+    if axes is not None:
+        axes = np.asarray(axes, dtype=object).ravel()
+        if len(axes) != rows:
+            raise ValueError(f"need {rows} Axes, got {len(axes)}")
+        return axes
+    _, new = plt.subplots(rows, 1, sharex=True, figsize=(width, height * rows))
+    return np.asarray(new, dtype=object).ravel()
+
+
+def plot_body_state(traces: Mapping[str, Trace], axes=None) -> np.ndarray:
+    """Fig. 6(b)/(j): roll, pitch [deg] and CoM height [m] over time, one line per condition
+    (``traces`` maps a label to a trace). Returns the three Axes."""
+    axes = _axes_column(axes, 3)
+    for i, (label, trace) in enumerate(traces.items()):
+        t = np.asarray(trace["time_s"], dtype=float)
+        rpy = np.degrees(np.asarray(trace["roll_pitch_yaw_rad"], dtype=float))
+        colour = f"C{i}"
+        axes[0].plot(t, rpy[:, 0], color=colour, label=label)
+        axes[1].plot(t, rpy[:, 1], color=colour, label=label)
+        axes[2].plot(t, _com_height_m(trace), color=colour, label=label)
+    for ax, name in zip(axes, ("roll [deg]", "pitch [deg]", "CoM height [m]"), strict=True):
+        ax.set_ylabel(name)
+    axes[-1].set_xlabel("time [s]")
+    if traces:
+        axes[0].legend(fontsize="small", ncol=min(4, len(traces)))
+    return axes
+
+
+def plot_speed_tracking(
+    desired_m_s: np.ndarray,
+    measured_m_s: np.ndarray,
+    paper_m_s: np.ndarray | None = None,
+    ax: Axes | None = None,
+) -> Axes:
+    """Fig. 6(c): average speed at each desired speed, the paper's bars beside ours, the desired
+    speed as a black tick. A NaN in ``measured_m_s`` (a run not yet made) leaves its bar out
+    with a note. Returns the Axes."""
+    ax = _axes(ax)
+    desired = np.asarray(desired_m_s, dtype=float)
+    measured = np.asarray(measured_m_s, dtype=float)
+    if measured.shape != desired.shape:
+        raise ValueError(f"desired {desired.shape} and measured {measured.shape} differ")
+    x = np.arange(len(desired))
+    width = 0.38 if paper_m_s is not None else 0.6
+    if paper_m_s is not None:
+        paper = np.asarray(paper_m_s, dtype=float)
+        ax.bar(x - width / 2, paper, width, color="0.7", label="paper")
+        ours_x = x + width / 2
+    else:
+        ours_x = x
+    shown = np.isfinite(measured)
+    ax.bar(ours_x[shown], measured[shown], width, color="C0", label="this reproduction")
+    for xi in ours_x[~shown]:
+        ax.text(xi, 0.02, "not run", rotation=90, ha="center", va="bottom", fontsize="small")
+    ax.hlines(desired, x - 0.45, x + 0.45, colors="k", linestyles="--", label="desired")
+    ax.set_xticks(x, [f"{v:g} m/s" for v in desired])
+    ax.set_xlabel("desired speed")
+    ax.set_ylabel("average speed [m/s]")
+    ax.legend(fontsize="small")
+    return ax
+
+
+def plot_reference_evolution(
+    initial: ReferenceGenerator,
+    parameters: list[np.ndarray],
+    labels: list[str] | None = None,
+    ax: Axes | None = None,
+    leg: int = 0,
+) -> Axes:
+    """Fig. 6(d)/(k): the foot reference after each update (``parameters``: the v_a of each
+    stored reference in order), from ``initial`` (φ0, lightest) to the last (darkest).
+    Returns the Axes."""
+    ax = _axes(ax)
+    if labels is not None and len(labels) != len(parameters):
+        raise ValueError(f"{len(labels)} labels for {len(parameters)} references")
+    shades = plt.get_cmap("Blues")(np.linspace(0.3, 1.0, len(parameters) + 1))
+    plot_foot_trajectory(initial, ax, label="φ0", show_markers=False, leg=leg, color=shades[0])
+    for i, vector in enumerate(parameters):
+        label = labels[i] if labels is not None else f"update {i + 1}"
+        reference = initial.with_parameters(np.asarray(vector, dtype=float))
+        plot_foot_trajectory(
+            reference, ax, label=label, show_markers=False, leg=leg, color=shades[i + 1]
+        )
+    ax.legend(fontsize="small")
+    return ax
+
+
+def plot_foot_paths(
+    feet_m: np.ndarray,
+    time_s: np.ndarray | None = None,
+    start_s: float = 0.0,
+    reference: ReferenceGenerator | None = None,
+    legs: tuple[int, ...] = (0, 1, 2, 3),
+    ax: Axes | None = None,
+) -> Axes:
+    """Fig. 6(e)/(l): foot x against z relative to each leg's hip (abduction axis) in the base
+    frame (``feet_m`` (n, 4, 3), ``evaluation.foot_positions_in_hip_frames``) from ``start_s``
+    on; with ``reference``, its foot path in the same frame, dashed. Returns the Axes."""
+    ax = _axes(ax)
+    feet = np.asarray(feet_m, dtype=float)
+    if feet.ndim != 3 or feet.shape[1:] != (len(LEG_NAMES), 3):
+        raise ValueError(f"feet_m must have shape (n, {len(LEG_NAMES)}, 3), got {feet.shape}")
+    if time_s is not None:
+        feet = feet[np.asarray(time_s, dtype=float) >= start_s]
+    for leg in legs:
+        ax.plot(feet[:, leg, 0], feet[:, leg, 2], color=f"C{leg}", label=LEG_NAMES[leg])
+    if reference is not None:
+        times = np.linspace(0.0, reference.period_s, _SAMPLES_PER_PERIOD + 1)
+        offsets = reference.foot_offsets_at(times)[:, 0, :]
+        nominal = nominal_foot_position(
+            reference.geometry, side_sign(0), reference.standing_angles_rad
+        )
+        ax.plot(
+            nominal[0] + offsets[:, 0],
+            nominal[2] + offsets[:, 1],
+            "k--",
+            linewidth=1.0,
+            label="reference",
+        )
+    ax.set_xlabel("foot x from the hip [m]")
+    ax.set_ylabel("foot z from the hip [m]")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.legend(fontsize="small", ncol=2)
+    return ax
+
+
+def plot_power(
+    traces: Mapping[str, Trace], ax: Axes | None = None, window_s: float = POWER_WINDOW_S
+) -> Axes:
+    """Fig. 6(f)/(m), Fig. 8: power of Eq. (12) over time, one line per condition, as a
+    trailing mean over ``window_s`` (0: the per-step values). Returns the Axes."""
+    ax = _axes(ax)
+    for i, (label, trace) in enumerate(traces.items()):
+        t = np.asarray(trace["time_s"], dtype=float)
+        dt = float(t[1] - t[0]) if len(t) > 1 else 1.0
+        window = max(1, round(window_s / dt)) if window_s > 0 else 1
+        ax.plot(t, trailing_mean(trace["power_w"], window), color=f"C{i}", label=label)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel(f"power [W]{f' (mean over {window_s:g} s)' if window_s > 0 else ''}")
+    if traces:
+        ax.legend(fontsize="small")
+    return ax
+
+
+def plot_wsm(traces: Mapping[str, Trace], ax: Axes | None = None) -> Axes:
+    """Fig. 6(g)/(n), Fig. 9: the wide stability margin per step, one line per condition (gaps
+    where fewer than two feet are down). Returns the Axes."""
+    ax = _axes(ax)
+    for i, (label, trace) in enumerate(traces.items()):
+        ax.plot(trace["time_s"], trace["wsm_m"], color=f"C{i}", label=label)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("WSM [m]")
+    if traces:
+        ax.legend(fontsize="small")
+    return ax
+
+
+def plot_push_force(trace: Trace, ax: Axes | None = None) -> Axes:
+    """Fig. 6(h): the external push on the base over time: its magnitude and x, y components.
+    Returns the Axes."""
+    ax = _axes(ax)
+    t = np.asarray(trace["time_s"], dtype=float)
+    force = np.asarray(trace["push_force_n"], dtype=float)
+    ax.plot(t, np.linalg.norm(force, axis=1), color="k", label="|F|")
+    ax.plot(t, force[:, 0], color="C0", linewidth=1.0, label="F_x")
+    ax.plot(t, force[:, 1], color="C1", linewidth=1.0, label="F_y")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("push force [N]")
+    ax.legend(fontsize="small")
+    return ax
+
+
+def plot_walk_detail(trace: Trace, axes=None) -> np.ndarray:
+    """Fig. 7: one walk (the upslope-downstairs terrain) in detail: pitch and roll [deg], CoM
+    height with the terrain height under the base, and the per-step power of Eq. (12).
+    Returns the four Axes."""
+    axes = _axes_column(axes, 4)
+    t = np.asarray(trace["time_s"], dtype=float)
+    rpy = np.degrees(np.asarray(trace["roll_pitch_yaw_rad"], dtype=float))
+    axes[0].plot(t, rpy[:, 1], color="C0")
+    axes[0].set_ylabel("pitch [deg]")
+    axes[1].plot(t, rpy[:, 0], color="C1")
+    axes[1].set_ylabel("roll [deg]")
+    axes[2].plot(t, _com_height_m(trace), color="C2", label="CoM")
+    if "terrain_height_m" in trace:
+        axes[2].plot(t, trace["terrain_height_m"], color="0.4", linestyle="--", label="terrain")
+        axes[2].legend(fontsize="small")
+    axes[2].set_ylabel("height [m]")
+    axes[3].plot(t, trace["power_w"], color="C3")
+    axes[3].set_ylabel("power [W]")
+    axes[3].set_xlabel("time [s]")
+    return axes
+
+
+def plot_terrain_power(traces_by_terrain: Mapping[str, Trace], ax: Axes | None = None) -> Axes:
+    """Fig. 8: power over time on each terrain, one line per terrain. Returns the Axes."""
+    return plot_power(traces_by_terrain, ax)
+
+
+def plot_terrain_wsm(traces_by_terrain: Mapping[str, Trace], ax: Axes | None = None) -> Axes:
+    """Fig. 9: the WSM over time on each terrain, one line per terrain. Returns the Axes."""
+    return plot_wsm(traces_by_terrain, ax)

@@ -13,13 +13,14 @@ Joint order everywhere: legs FR, FL, RR, RL; per leg abduction, hip (thigh), kne
 from __future__ import annotations
 
 import hashlib
-import os
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pybullet_data
+
+from .store import atomic_write
 
 LEG_NAMES: tuple[str, ...] = ("FR", "FL", "RR", "RL")
 """Leg order used by every array in the package (Unitree convention)."""
@@ -293,8 +294,5 @@ def write_go1_urdf(spec: RobotSpec = GO1) -> Path:
     digest = hashlib.sha256(text.encode()).hexdigest()[:12]
     path = Path(tempfile.gettempdir()) / f"evogait_go1_{digest}.urdf"
     if not path.exists():
-        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".urdf.tmp")
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        os.replace(tmp, path)
+        atomic_write(path, lambda tmp: tmp.write_text(text))
     return path

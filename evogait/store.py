@@ -41,7 +41,7 @@ def results_root(root: str | Path | None = None) -> Path:
     return Path(os.environ.get(RESULTS_ENV_VAR, REPO_ROOT / "results"))
 
 
-def _atomic(path: Path, write: Callable[[Path], None]) -> None:
+def atomic_write(path: Path, write: Callable[[Path], None]) -> None:
     """Write through a temporary file in the same folder, then rename over ``path``."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
@@ -55,7 +55,7 @@ def _atomic(path: Path, write: Callable[[Path], None]) -> None:
 
 
 def write_json(path: Path, data: Any) -> None:
-    _atomic(path, lambda p: p.write_text(json.dumps(data, indent=2, sort_keys=True) + "\n"))
+    atomic_write(path, lambda p: p.write_text(json.dumps(data, indent=2, sort_keys=True) + "\n"))
 
 
 def read_json(path: Path) -> Any:
@@ -68,7 +68,7 @@ def read_json(path: Path) -> Any:
 
 
 def write_table(path: Path, rows: list[dict[str, Any]]) -> None:
-    _atomic(path, lambda p: pd.DataFrame(rows).to_csv(p, index=False))
+    atomic_write(path, lambda p: pd.DataFrame(rows).to_csv(p, index=False))
 
 
 def read_table(path: Path) -> pd.DataFrame:
@@ -88,7 +88,7 @@ def write_arrays(path: Path, arrays: dict[str, np.ndarray]) -> None:
         with open(p, "wb") as f:
             np.savez(f, **arrays)
 
-    _atomic(path, write)
+    atomic_write(path, write)
 
 
 def read_arrays(path: Path) -> dict[str, np.ndarray]:
@@ -260,3 +260,21 @@ def list_runs(root: str | Path | None = None) -> pd.DataFrame:
             row.update(status=f"corrupt: {e}")
         rows.append(row)
     return pd.DataFrame(rows)
+
+
+def markdown_table(table: pd.DataFrame) -> str:
+    """A pipe table of ``table`` (empty cells for missing values)."""
+    cells = table.astype(object).where(table.notna(), "")
+    lines = ["| " + " | ".join(map(str, table.columns)) + " |"]
+    lines.append("|" + "---|" * len(table.columns))
+    lines += [
+        "| " + " | ".join(str(v).replace("|", "\\|") for v in row) + " |"
+        for row in cells.itertuples(index=False)
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def write_report_table(folder: Path, stem: str, table: pd.DataFrame) -> None:
+    """A table of the study as ``<stem>.csv`` and ``<stem>.md`` in ``folder``, atomically."""
+    write_table(folder / f"{stem}.csv", table.to_dict("records"))
+    atomic_write(folder / f"{stem}.md", lambda p: p.write_text(markdown_table(table)))

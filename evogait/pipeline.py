@@ -1,0 +1,151 @@
+"""``make reproduce``: the study's grid through papermill, then every figure, table and claim.
+
+Each run of ``experiments.study_grid`` is trained by executing ``notebooks/01_train.ipynb`` with
+its parameters in a papermill process of its own (execution timeout, output logged to
+``results/logs/``); a complete run is skipped, an interrupted one resumes from its checkpoint.
+A run complete in the store but without its rendered notebook (trained from the command line) is
+only rendered. The analysis notebooks then render from the store alone into
+``results/notebooks/``.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+from collections.abc import Iterable
+from pathlib import Path
+
+from .experiments import PROFILES, RunConfig, study_grid
+from .store import REPO_ROOT, RunFolder, results_root
+
+NOTEBOOKS = REPO_ROOT / "notebooks"
+TRAINING_NOTEBOOK = "01_train.ipynb"
+ANALYSIS_NOTEBOOKS = (
+    "02_reference_generator.ipynb",
+    "05_training_rewards.ipynb",
+    "06_walking_performance.ipynb",
+    "08_terrain_power_wsm.ipynb",
+    "11_reward_constituents.ipynb",
+    "12_table5_algorithms.ipynb",
+    "99_claims.ipynb",
+)
+"""Rendered after the grid, in this order (the claims read what the others record)."""
+TRAINING_TIMEOUT_S = {"smoke": 900, "quick": 6 * 3600, "paper": 48 * 3600}
+"""Papermill's per-cell execution timeout of a training notebook, per profile."""
+ANALYSIS_TIMEOUT_S = 3600
+
+
+def run_parameters(config: RunConfig, root: Path) -> dict:
+    """The training notebook's parameters for one run of the grid."""
+    return {
+        "group": config.group,
+        "terrain": config.terrain,
+        "seed": config.seed,
+        "profile": config.profile,
+        "algorithm": config.algorithm,
+        "desired_speed_m_s": config.env.desired_speed_m_s,
+        "pushes": config.env.pushes,
+        "results": str(root),
+    }
+
+
+def execute_notebook(name: str, output: Path, parameters: dict, timeout_s: int, log: Path) -> None:
+    """One papermill process for one notebook; its output goes to ``log``; failure raises."""
+    output.parent.mkdir(parents=True, exist_ok=True)
+    log.parent.mkdir(parents=True, exist_ok=True)
+    command = [
+        sys.executable,
+        "-m",
+        "papermill",
+        str(NOTEBOOKS / name),
+        str(output),
+        "--cwd",
+        str(NOTEBOOKS),
+        "--kernel",
+        "python3",
+        "--log-output",
+        "--execution-timeout",
+        str(timeout_s),
+        "--no-progress-bar",
+    ]
+    for key, value in parameters.items():
+        command += ["-p", key, str(value)] if not isinstance(value, str) else ["-r", key, value]
+    with open(log, "w") as f:
+        done = subprocess.run(command, stdout=f, stderr=subprocess.STDOUT)
+    if done.returncode != 0:
+        raise RuntimeError(f"notebook {name} failed (exit {done.returncode}); see {log}")
+
+
+def _select(grid: list[RunConfig], only: Iterable[str]) -> list[RunConfig]:
+    patterns = list(only)
+    if not patterns:
+        return grid
+    chosen = [c for c in grid if any(p in c.run_id for p in patterns)]
+    if not chosen:
+        ids = "\n  ".join(c.run_id for c in grid)
+        raise ValueError(f"no run of the grid matches {patterns}; the grid is:\n  {ids}")
+    return chosen
+
+
+def reproduce(
+    profile: str,
+    seeds: Iterable[int] = (0,),
+    root=None,
+    only: Iterable[str] = (),
+    analysis: bool = True,
+) -> None:
+    """Train what the grid still lacks, then render the analysis notebooks."""
+    if profile not in PROFILES:
+        raise ValueError(f"unknown profile {profile!r}; choose one of {sorted(PROFILES)}")
+    seeds = tuple(seeds)
+    root = results_root(root).resolve()
+    grid = _select(study_grid(profile, seeds), only)
+    started = time.perf_counter()
+    for i, config in enumerate(grid, 1):
+        folder = RunFolder(root, config.run_id)
+        rendered = root / "notebooks" / "runs" / f"{config.run_id}.ipynb"
+        head = f"[{i}/{len(grid)}] {config.run_id}"
+        if folder.complete and rendered.exists():
+            print(f"{head}: complete, skipped", flush=True)
+            continue
+        action = (
+            "rendering"
+            if folder.complete
+            else ("resuming" if folder.latest_checkpoint() is not None else "training")
+        )
+        print(f"{head}: {action} ({time.perf_counter() - started:.0f} s elapsed)", flush=True)
+        execute_notebook(
+            TRAINING_NOTEBOOK,
+            rendered,
+            run_parameters(config, root),
+            TRAINING_TIMEOUT_S[profile],
+            root / "logs" / f"{config.run_id}.log",
+        )
+    if not analysis:
+        return
+    common = {
+        "profile": profile,
+        "seeds": ",".join(map(str, seeds)),
+        "seed": seeds[0],
+        "results": str(root),
+    }
+    for name in ANALYSIS_NOTEBOOKS:
+        print(f"rendering {name}", flush=True)
+        stem = Path(name).stem
+        execute_notebook(
+            name,
+            root / "notebooks" / f"{stem}_{profile}.ipynb",
+            _accepted(name, common),
+            ANALYSIS_TIMEOUT_S,
+            root / "logs" / f"{stem}_{profile}.log",
+        )
+    print(f"done in {time.perf_counter() - started:.0f} s; results in {root}", flush=True)
+
+
+def _accepted(name: str, parameters: dict) -> dict:
+    """The subset of ``parameters`` that the notebook's ``parameters`` cell declares."""
+    import papermill
+
+    declared = papermill.inspect_notebook(str(NOTEBOOKS / name))
+    return {k: v for k, v in parameters.items() if k in declared}

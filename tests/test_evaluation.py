@@ -1,0 +1,287 @@
+"""§4.6's measures (Eq. 12 power, WSM, speed), stored-run evaluation, the gait video, and the
+walking notebooks against a store of smoke runs."""
+
+import json
+import math
+from pathlib import Path
+
+import nbformat
+import numpy as np
+import pytest
+from PIL import Image
+
+from evogait import evaluation
+from evogait.evaluation import (
+    average_forward_speed,
+    evaluate_run,
+    foot_positions_in_hip_frames,
+    power_w,
+    record_video,
+    walking_measures,
+    wide_stability_margin_m,
+)
+from evogait.experiments import make_run_config
+from evogait.robot import GO1
+from evogait.store import CorruptRunError, RunFolder
+from evogait.training import train
+
+# legs FR, FL, RR, RL: a 0.4 m × 0.2 m rectangle centred on the origin
+SQUARE = np.array([[0.2, -0.1], [0.2, 0.1], [-0.2, -0.1], [-0.2, 0.1]])
+ALL_DOWN = np.ones(4)
+
+
+# -- WSM -----------------------------------------------------------------------------------------
+def test_wsm_of_a_rectangle_is_the_distance_to_its_centre():
+    assert wide_stability_margin_m([0.0, 0.0], SQUARE, ALL_DOWN) == pytest.approx(0.0, abs=1e-12)
+    assert wide_stability_margin_m([0.03, 0.04], SQUARE, ALL_DOWN) == pytest.approx(0.05)
+    shifted = SQUARE + [1.0, -2.0]
+    assert wide_stability_margin_m([1.03, -1.96], shifted, ALL_DOWN) == pytest.approx(0.05)
+
+
+def test_wsm_of_a_skewed_quadrilateral_uses_the_diagonals_intersection():
+    # FR-RL: (0.3, -0.1) + t(-0.4, 0.2); FL-RR: the line y = x. They cross at t = 2/3,
+    # (1/30, 1/30), which is not the mean of the feet (0.05, 0.0).
+    feet = np.array([[0.3, -0.1], [0.2, 0.2], [-0.2, -0.2], [-0.1, 0.1]])
+    assert wide_stability_margin_m([0.0, 0.0], feet, ALL_DOWN) == pytest.approx(math.sqrt(2) / 30)
+    assert wide_stability_margin_m([1 / 30, 1 / 30], feet, ALL_DOWN) == pytest.approx(0, abs=1e-12)
+
+
+def test_wsm_with_three_feet_is_the_distance_to_the_triangle_centroid():
+    contacts = [1, 1, 1, 0]  # FR, FL, RR: centroid (0.2/3, -0.1/3)
+    expected = math.hypot(0.2 / 3, 0.1 / 3)
+    assert wide_stability_margin_m([0.0, 0.0], SQUARE, contacts) == pytest.approx(expected)
+
+
+def test_wsm_with_two_feet_is_the_distance_to_the_segment_between_them():
+    diagonal = [1, 0, 0, 1]  # FR-RL, the line y = -x/2 through the origin
+    assert wide_stability_margin_m([0.0, 0.0], SQUARE, diagonal) == pytest.approx(0, abs=1e-12)
+    assert wide_stability_margin_m([0.0, 0.1], SQUARE, diagonal) == pytest.approx(
+        0.1 / math.hypot(1, 0.5)
+    )
+    # beyond the FR end of the segment: the distance to the FR foot
+    assert wide_stability_margin_m([0.3, 0.0], SQUARE, diagonal) == pytest.approx(
+        math.hypot(0.1, 0.1)
+    )
+    front = [1, 1, 0, 0]  # any pair uses the same rule: FR-FL is x = 0.2
+    assert wide_stability_margin_m([0.0, 0.05], SQUARE, front) == pytest.approx(0.2)
+
+
+@pytest.mark.parametrize(
+    "feet, contacts, finite",
+    [
+        (np.zeros((4, 2)), ALL_DOWN, True),  # all feet at one point: zero-length diagonals
+        (np.array([[0.2, 0], [0.1, 0], [-0.1, 0], [-0.2, 0]]), ALL_DOWN, True),  # collinear
+        (np.array([[0.2, 0.1], [0.2, 0.1], [0, 0], [0, 0]]), [1, 1, 0, 0], True),  # same point
+        (np.array([[0.2, 0], [0.1, 0], [-0.1, 0], [0, 0]]), [1, 1, 1, 0], True),  # flat triangle
+        (SQUARE, [1, 0, 0, 0], False),  # one foot: no support polygon
+        (SQUARE, np.zeros(4), False),  # flight phase
+        (np.where(np.eye(4, 2, dtype=bool), np.nan, SQUARE), ALL_DOWN, False),  # unreadable foot
+    ],
+)
+def test_wsm_of_degenerate_polygons_is_finite_or_nan_never_an_error(feet, contacts, finite):
+    value = wide_stability_margin_m([0.01, 0.02], feet, contacts)
+    assert isinstance(value, float)
+    assert math.isfinite(value) == finite
+    if finite:
+        assert value >= 0
+
+
+def test_wsm_of_parallel_diagonals_falls_back_to_the_feet_mean():
+    collinear = np.array([[0.2, 0.0], [0.1, 0.0], [-0.1, 0.0], [-0.3, 0.0]])  # mean (-0.025, 0)
+    assert wide_stability_margin_m([0.0, 0.0], collinear, ALL_DOWN) == pytest.approx(0.025)
+
+
+# -- power, speed, frames --------------------------------------------------------------------------
+def test_power_is_eq_12_over_legs_and_joints():
+    tau = np.array([[1.0, -2.0, 3.0] * 4, [0.5] * 12])
+    dq = np.array([[2.0, 1.0, -1.0] * 4, [-4.0] * 12])
+    np.testing.assert_allclose(power_w(tau, dq), [4 * (2 + 2 + 3), 12 * 2.0])
+    np.testing.assert_allclose(power_w(tau.reshape(2, 4, 3), dq.reshape(2, 4, 3)), [28.0, 24.0])
+    assert power_w(tau[0], dq[0]) == pytest.approx(28.0)
+    with pytest.raises(ValueError, match="differ in shape"):
+        power_w(tau, dq[:, :6])
+    with pytest.raises(ValueError, match="power needs"):
+        power_w(np.ones(5), np.ones(5))
+
+
+def synthetic_trace(speed_m_s=0.7, steps=100, dt=0.02):
+    """A body moving at ``speed_m_s`` along +x with four feet down around its CoM."""
+    t = dt * np.arange(1, steps + 1)
+    start = np.array([0.5, 0.0, 0.26])
+    base = start + np.outer(t, [speed_m_s, 0.0, 0.0])
+    feet = np.concatenate([base[:, None, :2] + SQUARE, np.zeros((steps, 4, 1))], axis=2)
+    return {
+        "time_s": t,
+        "base_position_m": base,
+        "start_position_m": start,
+        "roll_pitch_yaw_rad": np.zeros((steps, 3)),
+        "foot_positions_m": feet,
+        "contacts": np.ones((steps, 4)),
+        "power_w": np.full(steps, 120.0),
+        "termination_reason": np.array("timeout"),
+    }
+
+
+def test_speed_and_walking_measures_of_a_known_motion():
+    trace = synthetic_trace(speed_m_s=0.7)
+    assert average_forward_speed(trace) == pytest.approx(0.7)
+    measures = walking_measures(trace)
+    assert measures["average_speed_m_s"] == pytest.approx(0.7)
+    assert measures["distance_m"] == pytest.approx(1.4)
+    assert measures["duration_s"] == pytest.approx(2.0)
+    assert measures["mean_power_w"] == pytest.approx(120.0)
+    assert measures["mean_wsm_m"] == pytest.approx(0.0, abs=1e-12)  # the CoM over the centre
+    assert measures["wsm_defined_fraction"] == 1.0
+    assert measures["fell"] is False
+    trace["termination_reason"] = np.array("tilt")
+    trace["contacts"][:] = 0.0
+    measures = walking_measures(trace)
+    assert measures["fell"] is True and math.isnan(measures["mean_wsm_m"])
+    json.dumps(measures)  # plain Python numbers
+
+
+def test_feet_in_hip_frames_undo_the_base_pose():
+    hips = np.stack([GO1.legs.hip_position_m(leg) for leg in range(4)])
+    local = hips + np.array([0.03, 0.0, -0.25])  # each foot 3 cm ahead of, 25 cm below its hip
+    yaw = math.pi / 2  # base turned to face +y
+    rotation = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    base = np.array([1.0, 2.0, 0.3])
+    trace = {
+        "roll_pitch_yaw_rad": np.array([[0.0, 0.0, yaw]]),
+        "base_position_m": base[None],
+        "foot_positions_m": (base + local @ rotation.T)[None],
+    }
+    np.testing.assert_allclose(
+        foot_positions_in_hip_frames(trace, "go1")[0],
+        np.tile([0.03, 0.0, -0.25], (4, 1)),
+        atol=1e-12,
+    )
+
+
+# -- stored runs ---------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def smoke_store(tmp_path_factory):
+    root = tmp_path_factory.mktemp("store")
+    config = make_run_config(2, "flat", 0, "smoke")
+    train(config, root=root, progress=False)
+    return root, config
+
+
+def test_evaluate_run_returns_the_trace_with_wsm_and_power(smoke_store):
+    root, config = smoke_store
+    trace = evaluate_run(config, root, duration_s=0.4)
+    n = len(trace["time_s"])
+    assert 0 < n <= 20
+    assert trace["time_s"][0] == pytest.approx(0.02)
+    assert trace["wsm_m"].shape == trace["power_w"].shape == (n,)
+    assert np.all(trace["power_w"] >= 0)
+    assert np.all(np.isnan(trace["wsm_m"]) | (trace["wsm_m"] >= 0))
+    assert np.isfinite(trace["wsm_m"][0])  # the robot starts on four feet
+    np.testing.assert_array_equal(trace["terrain_height_m"], 0.0)
+    assert trace["foot_positions_hip_m"].shape == (n, 4, 3)
+    assert np.all(trace["foot_positions_hip_m"][:, :, 2] < -0.15)  # feet below the hips
+    com, base = trace["com_position_m"], trace["base_position_m"]
+    assert np.all(np.linalg.norm(com - base, axis=1) < 0.08)  # the trunk is most of the mass
+    pushed = evaluate_run(config, root, pushes=True, duration_s=1.2)
+    assert not np.any(trace["push_force_n"])
+    assert np.any(pushed["push_force_n"][pushed["time_s"] > 1.0])
+
+
+def test_video_has_a_frame_every_two_control_steps(smoke_store, tmp_path):
+    root, config = smoke_store
+    path = tmp_path / "videos" / f"{config.run_id}.gif"
+    frames = record_video(config, root, path, duration_s=0.4)
+    assert frames == 0.4 / 0.02 / evaluation.VIDEO_RENDER_EVERY_STEPS  # 10 (did not fall)
+    with Image.open(path) as gif:
+        assert gif.n_frames == frames
+        assert gif.info["duration"] == 40
+    assert [p.name for p in path.parent.iterdir()] == [path.name]  # no temporary left
+
+
+def test_missing_and_incomplete_runs_are_clear_errors(tmp_path):
+    config = make_run_config(2, "flat", 7, "smoke")
+    with pytest.raises(CorruptRunError, match=f"no run {config.run_id}"):
+        evaluate_run(config, tmp_path)
+    with pytest.raises(CorruptRunError, match=config.run_id):
+        record_video(config, tmp_path, tmp_path / "x.gif")
+    RunFolder(tmp_path, config.run_id).create(config.to_dict(), "smoke", 7)
+    with pytest.raises(CorruptRunError, match=f"run {config.run_id} is not complete"):
+        evaluate_run(config, tmp_path)
+    with pytest.raises(CorruptRunError, match=f"run {config.run_id} is not complete"):
+        evaluation.load_reference(config, tmp_path)
+    assert not (tmp_path / "x.gif").exists()
+
+
+# -- the walking notebooks -----------------------------------------------------------------------
+NOTEBOOK_DIR = Path(__file__).resolve().parents[1] / "notebooks"
+
+
+@pytest.mark.notebooks
+def test_walking_notebooks_render_from_a_store_of_smoke_runs(tmp_path):
+    papermill = pytest.importorskip("papermill")
+    runs = [make_run_config(2, "flat", 0, "smoke", desired_speed_m_s=v) for v in (0.5, 1.5, 2.5)]
+    runs += [
+        make_run_config(2, "flat", 0, "smoke", pushes=True),
+        make_run_config(2, "upslope_downstairs", 0, "smoke"),
+    ]
+    for config in runs:
+        train(config, root=tmp_path, progress=False)
+    parameters = {"results": str(tmp_path), "duration_s": 2.0}
+    for name, extra in (
+        ("06_walking_performance.ipynb", {}),
+        ("08_terrain_power_wsm.ipynb", {"video_duration_s": 0.4}),
+    ):
+        output = tmp_path / "rendered" / name
+        output.parent.mkdir(exist_ok=True)
+        papermill.execute_notebook(
+            str(NOTEBOOK_DIR / name),
+            str(output),
+            parameters={**parameters, **extra},
+            kernel_name="python3",
+            cwd=str(NOTEBOOK_DIR),
+            execution_timeout=600,
+            progress_bar=False,
+        )
+        ran = nbformat.read(output, as_version=4)
+        outputs = [o for c in ran.cells if c.cell_type == "code" for o in c.outputs]
+        assert not any(o.output_type == "error" for o in outputs)
+        text = "".join(o.get("text", "") for o in outputs)
+        assert "smoke profile: not a result" in text
+
+    # both notebooks record into the table that the claims notebook reads
+    walking = json.loads((tmp_path / "tables" / "walking_smoke.json").read_text())
+    assert walking["walking_not_yet_run"] == []
+    assert set(walking["speed_tracking"]) == {"0.5", "1.5", "2.5"}
+    assert all(v > 0 for v in walking["speed_tracking"].values())
+    assert set(walking["mean_power_w"]) == {"0.5", "1.5", "2.5", "pushes", "upslope_downstairs"}
+    assert set(walking["mean_wsm_m"]) == set(walking["mean_power_w"])
+    assert [r["paper"] for r in walking["speed_tracking_table"]] == [0.59, 1.64, 2.49]
+    figures = {p.stem for p in (tmp_path / "figures").glob("*.png")}
+    expected = {f"fig6{c}_flat_smoke" for c in "abcdefgh"}
+    expected |= {f"fig6{c}_upslope_downstairs_smoke" for c in "ijklmn"}
+    expected |= {"fig7_upslope_downstairs_smoke", "fig8_terrain_power_smoke"}
+    expected |= {"fig9_terrain_wsm_smoke"}
+    assert expected <= figures
+
+    assert set(walking["terrain_mean_power_w"]) == {"flat", "upslope_downstairs"}
+    assert len(walking["terrain_not_yet_run"]) == 5
+    for terrain, video in walking["terrain_videos"].items():
+        path = Path(video["path"])
+        assert path == tmp_path / "videos" / f"{walking['terrain_runs'][terrain]}.gif"
+        with Image.open(path) as gif:
+            assert gif.n_frames == video["frames"] > 0
+
+
+def test_record_numbers_merges_into_one_json_object(tmp_path):
+    path = tmp_path / "tables" / "walking_smoke.json"
+    evaluation.record_numbers(path, {"mean_power_w": {"0.5": 100.0}, "speed": np.float64(0.5)})
+    merged = evaluation.record_numbers(path, {"terrain_mean_wsm_m": {"flat": math.nan}})
+    assert merged == {
+        "mean_power_w": {"0.5": 100.0},
+        "speed": 0.5,
+        "terrain_mean_wsm_m": {"flat": None},
+    }
+    assert json.loads(path.read_text()) == merged
+    path.write_text("[1, 2]")
+    with pytest.raises(CorruptRunError, match="JSON object"):
+        evaluation.record_numbers(path, {"a": 1})

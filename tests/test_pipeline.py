@@ -1,0 +1,38 @@
+"""`make reproduce`: the grid through papermill, skipping complete runs, clear errors."""
+
+import pytest
+
+from evogait.experiments import make_run_config, study_grid
+from evogait.pipeline import reproduce
+from evogait.store import RunFolder
+
+
+def test_grid_covers_the_papers_comparisons():
+    grid = study_grid("smoke", (0, 1))
+    ids = [c.run_id for c in grid]
+    assert len(ids) == len(set(ids)) == 2 * 37
+    assert {c.algorithm for c in grid} == {"sac", "ddpg", "td3"}
+    assert {c.env.desired_speed_m_s for c in grid} == {0.5, 1.5, 2.5}
+    assert any(c.env.pushes for c in grid)
+    assert {c.group for c in grid} == set(range(6))
+
+
+def test_reproduce_trains_through_papermill_then_skips(tmp_path, capsys):
+    config = make_run_config(1, "flat", 0, "smoke")
+    reproduce("smoke", (0,), tmp_path, only=[config.run_id], analysis=False)
+    folder = RunFolder(tmp_path, config.run_id)
+    assert folder.complete
+    assert (tmp_path / "notebooks" / "runs" / f"{config.run_id}.ipynb").exists()
+    assert (tmp_path / "logs" / f"{config.run_id}.log").exists()
+    stamp = folder.file(RunFolder.SUMMARY).stat().st_mtime_ns
+    capsys.readouterr()
+    reproduce("smoke", (0,), tmp_path, only=[config.run_id], analysis=False)
+    assert "complete, skipped" in capsys.readouterr().out
+    assert folder.file(RunFolder.SUMMARY).stat().st_mtime_ns == stamp  # no training
+
+
+def test_reproduce_rejects_bad_input(tmp_path):
+    with pytest.raises(ValueError, match="unknown profile 'fast'"):
+        reproduce("fast", (0,), tmp_path)
+    with pytest.raises(ValueError, match="no run of the grid matches"):
+        reproduce("smoke", (0,), tmp_path, only=["g9-moon"])
