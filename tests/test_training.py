@@ -44,12 +44,18 @@ def test_every_group_trains_under_smoke(tmp_path, group):
     assert prov["packages"]["stable_baselines3"] and prov["wall_time_s"] > 0
 
 
-def test_reference_update_locks_the_policy_and_fills_the_buffer(tmp_path):
+def _trainer_before_first_update(root):
+    """A group-2 smoke trainer that has trained up to its first reference update (step 100)."""
     config = make_run_config(2, "flat", 0, "smoke")
-    folder = RunFolder(tmp_path, config.run_id)
+    folder = RunFolder(root, config.run_id)
     folder.create(config.to_dict(), "smoke", 0)
     trainer = Trainer(config, folder, progress=False)
     trainer.model.learn(100, callback=trainer.recorder, reset_num_timesteps=False)
+    return trainer
+
+
+def test_reference_update_locks_the_policy_and_fills_the_buffer(tmp_path):
+    trainer = _trainer_before_first_update(tmp_path)
     before = {k: v.clone() for k, v in trainer.model.policy.state_dict().items()}
     size = trainer.model.replay_buffer.size()
     trainer.update_reference(100)
@@ -119,11 +125,8 @@ def test_a_tampered_run_folder_is_refused_not_reused(tmp_path):
 
 
 def test_a_truncated_checkpoint_table_is_reported(tmp_path):
-    config = make_run_config(2, "flat", 0, "smoke")
-    folder = RunFolder(tmp_path, config.run_id)
-    folder.create(config.to_dict(), "smoke", 0)
-    trainer = Trainer(config, folder, progress=False)
-    trainer.model.learn(100, callback=trainer.recorder, reset_num_timesteps=False)
+    trainer = _trainer_before_first_update(tmp_path)
+    config, folder = trainer.config, trainer.folder
     trainer._end_training_episode()
     trainer.update_reference(100)
     trainer.checkpoint()
