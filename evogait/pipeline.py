@@ -114,13 +114,17 @@ def reproduce(
             if folder.complete
             else ("resuming" if folder.latest_checkpoint() is not None else "training")
         )
-        print(f"{head}: {action} ({time.perf_counter() - started:.0f} s elapsed)", flush=True)
+        log = root / "logs" / f"{config.run_id}.log"
+        print(
+            f"{head}: {action} ({time.perf_counter() - started:.0f} s elapsed; progress in {log})",
+            flush=True,
+        )
         execute_notebook(
             TRAINING_NOTEBOOK,
             rendered,
             run_parameters(config, root),
             TRAINING_TIMEOUT_S[profile],
-            root / "logs" / f"{config.run_id}.log",
+            log,
         )
     if not analysis:
         return

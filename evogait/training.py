@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import json
 import random
+import sys
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -29,7 +30,7 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.noise import NormalActionNoise
 from stable_baselines3.common.vec_env import DummyVecEnv
-from tqdm.auto import tqdm
+from tqdm import tqdm
 
 from .env import EnvConfig, QuadrupedEnv
 from .evolution import EvolutionaryOptimizer, make_optimizer
@@ -218,7 +219,7 @@ class Trainer:
             initial=self.model.num_timesteps,
             desc=self.folder.run_id,
             disable=not self.progress,
-            mininterval=1.0,
+            mininterval=1.0 if sys.stderr.isatty() else 30.0,  # logs and notebooks: sparse
             unit="step",
         )
         try:
