@@ -43,7 +43,9 @@ def main(argv: list[str] | None = None) -> int:
     _add_run_arguments(p_train)
     p_runs = sub.add_parser("runs", help="list the runs in the store")
     p_runs.add_argument("--results", default=None)
-    p_eval = sub.add_parser("evaluate", help="deterministic walking test of a stored run")
+    p_eval = sub.add_parser(
+        "evaluate", help="deterministic walking test of a stored run, recorded in tables/"
+    )
     _add_run_arguments(p_eval)
     p_eval.add_argument("--episodes", type=int, default=10)
     p_eval.add_argument("--duration", type=float, default=20.0, help="seconds per episode")
@@ -71,10 +73,14 @@ def main(argv: list[str] | None = None) -> int:
             runs = list_runs(args.results)
             print(runs.to_string(index=False) if len(runs) else "no runs in the store")
         else:
-            from .evaluation import walking_test
+            from .evaluation import record_numbers, walking_test
+            from .store import results_root
 
             result = walking_test(_config(args), args.results, args.episodes, args.duration)
+            table = results_root(args.results) / "tables" / f"walking_test_{args.profile}.json"
+            record_numbers(table, {result["run_id"]: result})
             print(json.dumps(result, indent=2))
+            print(f"recorded in {table}")
     except (ValueError, RuntimeError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

@@ -5,6 +5,8 @@ Definitions used throughout (also in docs/interpretations.md):
 
 - *final reward* of a run: the mean return of the training episodes that end in the last 20 %
   of its training steps (episodes cut at checkpoints excluded), the "average reward" of §4.2-4.5.
+- a claimed gain is *reproduced* when ours is at least half the paper's, *partly* when it has
+  the paper's sign but less than half its size.
 - *success on a terrain*: in that same window, at least 80 % of the episodes reach the time
   limit and the mean forward speed is at least half the desired speed.
 """
@@ -197,8 +199,9 @@ def claims_table(profile: str, seeds: Iterable[int], root=None) -> pd.DataFrame:
     def gain_row(claim, where, paper_gain, new, old):
         g = _gain(f[new], f[old])
         ours = None if g is None else f"{100 * g:+.0f}% ({f[new]:.1f} vs {f[old]:.1f})"
-        ok = None if g is None else g > 0
-        return _claim(claim, where, f"{paper_gain:+.0f}%", ours, _verdict(ok), profile, seeds)
+        ok = None if g is None else g >= 0.5 * paper_gain / 100  # at least half the paper's gain
+        verdict = _verdict(ok, partly=g is not None and g > 0)
+        return _claim(claim, where, f"{paper_gain:+.0f}%", ours, verdict, profile, seeds)
 
     rows.append(
         gain_row(
