@@ -248,10 +248,10 @@ class QuadrupedEnv(gym.Env):
         )
         for foot in self._foot_ids:
             c.changeDynamics(self._body, foot, lateralFriction=1.0)
-        mass = sum(
-            c.getDynamicsInfo(self._body, i)[0] for i in range(-1, c.getNumJoints(self._body))
+        self._link_masses = np.array(
+            [c.getDynamicsInfo(self._body, i)[0] for i in range(-1, c.getNumJoints(self._body))]
         )
-        self._weight_n = mass * GRAVITY_M_S2
+        self._weight_n = self._link_masses.sum() * GRAVITY_M_S2
 
     # -- Gymnasium API ------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -309,6 +309,19 @@ class QuadrupedEnv(gym.Env):
             truncated,
             info,
         )
+
+    @property
+    def base_position_m(self) -> np.ndarray:
+        """The base's world position after the last reset or step [m]."""
+        return self._state.base_position.copy()
+
+    def centre_of_mass_m(self) -> np.ndarray:
+        """The whole body's centre of mass in the world frame [m]: the mass-weighted mean of the
+        base's and every link's centre of mass."""
+        c, body = self._client, self._body
+        links = c.getLinkStates(body, list(range(len(self._link_masses) - 1)))
+        positions = np.array([c.getBasePositionAndOrientation(body)[0]] + [s[0] for s in links])
+        return self._link_masses @ positions / self._link_masses.sum()
 
     def render(self):
         if self.render_mode != "rgb_array":

@@ -92,16 +92,6 @@ TRACE_KEYS = (
 """The per-step entries of the environment's ``info`` that ``rollout`` records."""
 
 
-def _centre_of_mass(env: QuadrupedEnv, masses: np.ndarray) -> np.ndarray:
-    """The whole body's centre of mass (3,) in the world: the masses of the base (first) and of
-    every link weighted by their centres of mass. Reads the environment's PyBullet client and
-    body directly (``_client``, ``_body``): the environment's ``info`` has no CoM."""
-    c, body = env._client, env._body
-    links = c.getLinkStates(body, list(range(len(masses) - 1)))
-    positions = np.array([c.getBasePositionAndOrientation(body)[0]] + [s[0] for s in links])
-    return masses @ positions / masses.sum()
-
-
 def _episode(
     model, reference, env_config: EnvConfig, steps: int, seed: int, render_every: int = 0
 ) -> tuple[dict[str, np.ndarray], list[tuple[float, np.ndarray]]]:
@@ -115,10 +105,6 @@ def _episode(
     frames: list[tuple[float, np.ndarray]] = []
     try:
         obs, info = env.reset(seed=seed)
-        client, body = env._client, env._body
-        masses = np.array(
-            [client.getDynamicsInfo(body, i)[0] for i in range(-1, client.getNumJoints(body))]
-        )
         trace: dict[str, list] = {k: [] for k in (*TRACE_KEYS, "com_position_m")}
         start = info["base_position_m"].copy()
         reason = None
@@ -129,7 +115,7 @@ def _episode(
             obs, _, terminated, truncated, info = env.step(action)
             for k in TRACE_KEYS:
                 trace[k].append(info[k])
-            trace["com_position_m"].append(_centre_of_mass(env, masses))
+            trace["com_position_m"].append(env.centre_of_mass_m())
             if terminated or truncated:
                 reason = info["termination_reason"]
                 if render_every and terminated:

@@ -137,7 +137,7 @@ class EpisodeRecorder(BaseCallback):
 
     def cut(self) -> None:
         """End the current episode at a checkpoint or update boundary."""
-        x = float(self.trainer.train_env.envs[0].unwrapped._state.base_position[0])
+        x = float(self.trainer.train_env.envs[0].unwrapped.base_position_m[0])
         self.finish("cut", x)
 
 
