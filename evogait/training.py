@@ -197,6 +197,7 @@ class Trainer:
         self.wall_time_s = 0.0
         self.recorder = EpisodeRecorder(self)
         self._bar: tqdm | None = None
+        self._update_steps: list[int] = []
 
     @staticmethod
     def _seed_everything(seed: int) -> None:
@@ -212,7 +213,8 @@ class Trainer:
     def run(self) -> dict[str, Any]:
         """Train to the end of the schedule (resuming from the last checkpoint) and finalise."""
         plan = UpdatePlan(self.config)
-        updates = set(plan.update_steps())
+        self._update_steps = plan.update_steps()
+        updates = set(self._update_steps)
         started = time.perf_counter()
         self._bar = tqdm(
             total=self.config.schedule.total_steps,
@@ -247,7 +249,7 @@ class Trainer:
             return
         self._bar.update(1)
         if self._bar.n % 100 == 0:
-            nxt = [s for s in UpdatePlan(self.config).update_steps() if s > self._bar.n]
+            nxt = [s for s in self._update_steps if s > self._bar.n]
             self._bar.set_postfix(
                 last_return=None if self.last_return is None else round(self.last_return, 1),
                 next_update=nxt[0] if nxt else "-",
