@@ -345,6 +345,63 @@ def claims_table(profile: str, seeds: Iterable[int], root=None) -> pd.DataFrame:
     return table
 
 
+SIMILAR_POWER_FRACTION = 0.2
+"""§4.6's "insignificant changes in power consumption", read as within 20 %."""
+UPSTAIRS_TERRAINS = ("up_downstairs", "upstairs_downslope")
+"""The Fig. 5 terrains with an ascent of stairs (Figs. 8-9: "upstairs" costs most)."""
+
+
+def _push_claim(push_test: dict, profile: str, seeds) -> dict[str, Any]:
+    """§4.6: the policy trained with pushes is stabler (smaller mean WSM) than the one trained
+    without, both meeting the same pushes, at a power within ``SIMILAR_POWER_FRACTION``."""
+    plain, pushed = push_test.get("0.5"), push_test.get("pushes")
+    ours, ok, stabler = None, None, False
+    if plain is not None and pushed is not None:
+        stabler = pushed["mean_wsm_m"] < plain["mean_wsm_m"]
+        power_change = pushed["mean_power_w"] / plain["mean_power_w"] - 1
+        ok = stabler and abs(power_change) <= SIMILAR_POWER_FRACTION
+        ours = (
+            f"same pushes, trained with vs without: WSM {pushed['mean_wsm_m']:.3f} vs "
+            f"{plain['mean_wsm_m']:.3f} m, power {power_change:+.0%}, falls "
+            f"{pushed['falls']} vs {plain['falls']} of {pushed['episodes']}"
+        )
+    return _claim(
+        "Training with pushes gives a smaller WSM under pushes at similar power",
+        "§4.6, Fig. 6f-g",
+        "better stability, power nearly unchanged",
+        ours,
+        _verdict(ok, partly=stabler),
+        profile,
+        seeds[:1],
+    )
+
+
+def _terrain_claim(data: dict, profile: str, seeds) -> dict[str, Any]:
+    """Figs. 8-9: power and WSM are largest going upstairs; judged once every Fig. 5 terrain's
+    group-2 run has been tested."""
+    power = data.get("terrain_mean_power_w", {})
+    wsm = {t: w for t, w in data.get("terrain_mean_wsm_m", {}).items() if w is not None}
+    ours, ok, one = None, None, False
+    if power and wsm:
+        top_power, top_wsm = max(power, key=power.get), max(wsm, key=wsm.get)
+        ours = (
+            f"largest power: {top_power} ({power[top_power]:.0f} W); largest WSM: {top_wsm} "
+            f"({wsm[top_wsm]:.3f} m); {len(power)} of {len(FIG5_TERRAINS)} terrains"
+        )
+        if set(power) == set(FIG5_TERRAINS):
+            hits = [top_power in UPSTAIRS_TERRAINS, top_wsm in UPSTAIRS_TERRAINS]
+            ok, one = all(hits), any(hits)
+    return _claim(
+        "Upstairs is the costliest terrain (power and WSM)",
+        "Figs. 8-9",
+        "upstairs largest",
+        ours,
+        _verdict(ok, partly=one),
+        profile,
+        seeds[:1],
+    )
+
+
 def walking_table_path(profile: str, root=None) -> Path:
     """Where the walking-performance notebook records its numbers."""
     return results_root(root) / "tables" / f"walking_{profile}.json"
@@ -370,47 +427,14 @@ def _walking_claims(profile: str, seeds, root) -> list[dict[str, Any]]:
             seeds[:1],
         )
     ]
-    power = data.get("mean_power_w", {})
-    wsm = data.get("mean_wsm_m", {})
-    trend = [power.get(str(v)) for v in PAPER_AVERAGE_SPEEDS_M_S]
-    ok = None if None in trend or not trend else bool(np.all(np.diff(trend) > 0))
-    rows.append(
-        _claim(
-            "Power rises with speed",
-            "§4.6, Fig. 6f",
-            "rises",
-            None if ok is None else " / ".join(f"{p:.0f} W" for p in trend),
-            _verdict(ok),
-            profile,
-            seeds[:1],
-        )
-    )
-    pushed, base = wsm.get("pushes"), wsm.get("0.5")
-    ok = None if pushed is None or base is None else pushed <= base
-    rows.append(
-        _claim(
-            "Training with pushes gives a smaller WSM at similar power",
-            "§4.6, Fig. 6g",
-            "better stability",
-            None if ok is None else f"WSM {pushed:.3f} vs {base:.3f} m",
-            _verdict(ok),
-            profile,
-            seeds[:1],
-        )
-    )
-    terrain_power = data.get("terrain_mean_power_w", {})
-    ok = None
-    if len(terrain_power) >= 2:
-        ok = max(terrain_power, key=terrain_power.get) in ("up_downstairs", "upstairs_downslope")
-    rows.append(
-        _claim(
-            "Upstairs is the costliest terrain (power and WSM)",
-            "Figs. 8-9",
-            "upstairs largest",
-            None if not terrain_power else f"largest: {max(terrain_power, key=terrain_power.get)}",
-            _verdict(ok),
-            profile,
-            seeds[:1],
-        )
-    )
+    for key, claim, where, unit in (
+        ("mean_power_w", "Power rises with speed", "§4.6, Fig. 6f", "{:.0f} W"),
+        ("mean_wsm_m", "Stability falls with speed (WSM rises)", "§4.6, Fig. 6g", "{:.3f} m"),
+    ):
+        trend = [data.get(key, {}).get(str(v)) for v in PAPER_AVERAGE_SPEEDS_M_S]
+        ok = None if None in trend else bool(np.all(np.diff(trend) > 0))
+        ours = None if ok is None else " / ".join(unit.format(x) for x in trend)
+        rows.append(_claim(claim, where, "rises", ours, _verdict(ok), profile, seeds[:1]))
+    rows.append(_push_claim(data.get("push_test", {}), profile, seeds))
+    rows.append(_terrain_claim(data, profile, seeds))
     return rows

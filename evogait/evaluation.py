@@ -236,26 +236,37 @@ EVALUATION_JOINT_NOISE_RAD = 0.05
 
 
 def walking_test(
-    config: RunConfig, root=None, episodes: int = 10, duration_s: float = 20.0
+    config: RunConfig,
+    root=None,
+    episodes: int = 10,
+    duration_s: float = 20.0,
+    pushes: bool | None = None,
 ) -> dict[str, Any]:
     """The criterion for "it walks": deterministic policy episodes of ``duration_s`` at the
-    run's desired speed, each from a differently perturbed standing pose; falls and speed."""
+    run's desired speed, each from a differently perturbed standing pose (episode ``i`` uses
+    seed ``i``, so two runs tested alike meet the same pushes); falls, speed, mean power
+    (Eq. 12) and mean WSM. ``pushes`` (None: the run's own setting) switches §4.6's pushes."""
     model, reference = load_policy(config, root)
     steps = round(duration_s / config.env.control_period_s)
     env_config = replace(config.env, initial_joint_noise_rad=EVALUATION_JOINT_NOISE_RAD)
-    speeds, falls = [], 0
-    for seed in range(episodes):
-        trace = rollout(model, reference, env_config, steps, seed=seed)
-        falls += str(trace["termination_reason"]) not in ("timeout", "")
-        speeds.append(average_forward_speed(trace))
+    if pushes is not None:
+        env_config = replace(env_config, pushes=bool(pushes))
+    measures = [
+        walking_measures(rollout(model, reference, env_config, steps, seed=seed))
+        for seed in range(episodes)
+    ]
+    speeds = [m["average_speed_m_s"] for m in measures]
     return {
         "run_id": config.run_id,
         "episodes": episodes,
         "duration_s": duration_s,
         "desired_speed_m_s": config.env.desired_speed_m_s,
-        "falls": int(falls),
+        "pushes": env_config.pushes,
+        "falls": sum(m["fell"] for m in measures),
         "mean_speed_m_s": float(np.mean(speeds)),
         "speeds_m_s": [round(s, 3) for s in speeds],
+        "mean_power_w": float(np.mean([m["mean_power_w"] for m in measures])),
+        "mean_wsm_m": float(np.nanmean([m["mean_wsm_m"] for m in measures])),
     }
 
 

@@ -1,11 +1,13 @@
 """Study-level analysis: final reward, success, bootstrap intervals, the claims table."""
 
+import json
+
 import numpy as np
 import pandas as pd
 import pytest
 
 from evogait import analysis
-from evogait.experiments import make_run_config
+from evogait.experiments import FIG5_TERRAINS, make_run_config
 from evogait.training import train
 
 
@@ -45,3 +47,59 @@ def test_claims_from_smoke_runs_are_labelled_not_a_result(tmp_path):
         float(row["ours"].split("(")[1].split(" vs")[0]), abs=0.05
     )
     assert analysis.final_reward(make_run_config(0, "flat", 0, "smoke"), tmp_path) is None
+
+
+def _walking_claims(tmp_path, numbers: dict) -> pd.DataFrame:
+    """The claims table's §4.6 and Figs. 8-9 rows, from a hand-written walking table."""
+    path = analysis.walking_table_path("quick", tmp_path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(numbers))
+    table = analysis.claims_table("quick", [0], tmp_path)
+    return table[table["where"].str.startswith(("§4.6", "Figs. 8-9"))].set_index("claim")
+
+
+def _pushed(wsm_m: float, power_w: float, falls: int = 0) -> dict:
+    return {"mean_wsm_m": wsm_m, "mean_power_w": power_w, "falls": falls, "episodes": 10}
+
+
+@pytest.mark.parametrize(
+    ("trained_with", "verdict"),
+    [
+        (_pushed(0.03, 110.0), "reproduced"),  # stabler, power +10 %
+        (_pushed(0.03, 150.0), "partly"),  # stabler, power +50 %
+        (_pushed(0.05, 100.0), "not reproduced"),  # less stable
+    ],
+)
+def test_push_claim_compares_both_policies_under_the_same_pushes(tmp_path, trained_with, verdict):
+    rows = _walking_claims(
+        tmp_path, {"push_test": {"0.5": _pushed(0.04, 100.0, 2), "pushes": trained_with}}
+    )
+    row = rows.loc["Training with pushes gives a smaller WSM under pushes at similar power"]
+    assert row["verdict"] == verdict
+    assert "falls 0 vs 2 of 10" in row["ours"]
+
+
+def test_speed_trends_and_the_terrain_claim_wait_for_all_their_runs(tmp_path):
+    some = {t: 100.0 for t in ("flat", "upslope_downstairs")}
+    every = {t: 100.0 for t in FIG5_TERRAINS} | {"up_downstairs": 300.0}
+    rows = _walking_claims(
+        tmp_path,
+        {
+            "mean_power_w": {"0.5": 100.0, "1.5": 300.0, "2.5": 600.0},
+            "mean_wsm_m": {"0.5": 0.04, "1.5": 0.03},
+            "terrain_mean_power_w": some,
+            "terrain_mean_wsm_m": some,
+        },
+    )
+    assert rows.loc["Power rises with speed", "verdict"] == "reproduced"
+    assert rows.loc["Stability falls with speed (WSM rises)", "verdict"] == "not yet run"
+    terrain = rows.loc["Upstairs is the costliest terrain (power and WSM)"]
+    assert terrain["verdict"] == "incomplete: some runs missing"
+    assert "2 of 7 terrains" in terrain["ours"]
+
+    rows = _walking_claims(
+        tmp_path, {"terrain_mean_power_w": every, "terrain_mean_wsm_m": {**every, "flat": 999.0}}
+    )
+    terrain = rows.loc["Upstairs is the costliest terrain (power and WSM)"]
+    assert terrain["verdict"] == "partly"  # power is largest upstairs, the WSM on flat ground
+    assert terrain["ours"].startswith("largest power: up_downstairs (300 W); largest WSM: flat")

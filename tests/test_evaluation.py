@@ -18,6 +18,7 @@ from evogait.evaluation import (
     power_w,
     record_video,
     walking_measures,
+    walking_test,
     wide_stability_margin_m,
 )
 from evogait.experiments import make_run_config
@@ -187,6 +188,19 @@ def test_evaluate_run_returns_the_trace_with_wsm_and_power(smoke_store):
     assert np.any(pushed["push_force_n"][pushed["time_s"] > 1.0])
 
 
+def test_walking_test_meets_the_same_pushes_for_every_policy(smoke_store):
+    root, config = smoke_store
+    calm = walking_test(config, root, episodes=2, duration_s=0.6)
+    pushed = walking_test(config, root, episodes=2, duration_s=1.6, pushes=True)
+    assert (calm["pushes"], pushed["pushes"]) == (False, True)
+    assert calm["episodes"] == len(calm["speeds_m_s"]) == 2
+    assert 0 <= pushed["falls"] <= 2
+    assert calm["mean_power_w"] > 0 and calm["mean_wsm_m"] >= 0
+    again = walking_test(config, root, episodes=2, duration_s=1.6, pushes=True)
+    assert again == pushed  # deterministic policy, seeded pushes and start poses
+    json.dumps(pushed)  # plain Python numbers
+
+
 def test_video_has_a_frame_every_two_control_steps(smoke_store, tmp_path):
     root, config = smoke_store
     path = tmp_path / "videos" / f"{config.run_id}.gif"
@@ -256,6 +270,8 @@ def test_walking_notebooks_render_from_a_store_of_smoke_runs(tmp_path):
     assert set(walking["mean_power_w"]) == {"0.5", "1.5", "2.5", "pushes", "upslope_downstairs"}
     assert set(walking["mean_wsm_m"]) == set(walking["mean_power_w"])
     assert [r["paper"] for r in walking["speed_tracking_table"]] == [0.59, 1.64, 2.49]
+    assert set(walking["push_test"]) == {"0.5", "pushes"}
+    assert all(r["pushes"] and r["episodes"] == 10 for r in walking["push_test"].values())
     figures = {p.stem for p in (tmp_path / "figures").glob("*.png")}
     expected = {f"fig6{c}_flat_smoke" for c in "abcdefgh"}
     expected |= {f"fig6{c}_upslope_downstairs_smoke" for c in "ijklmn"}
