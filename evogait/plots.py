@@ -152,13 +152,20 @@ def plot_reward_constituents(shares: pd.DataFrame, ax: Axes | None = None) -> Ax
 
 def save_figure(fig: Figure, name: str, folder: str | Path | None = None) -> list[Path]:
     """Write ``fig`` as ``<name>.png`` and ``<name>.svg`` into ``folder`` (when None or empty,
-    ``figures/`` under the store's root), each atomically; returns the paths."""
+    ``figures/`` under the store's root), each atomically; returns the paths. The SVG carries
+    no date and fixed element ids, so an unchanged figure rewrites the same bytes."""
     target = Path(folder) if folder else results_root() / "figures"
     target.mkdir(parents=True, exist_ok=True)
     paths = []
     for fmt in FIGURE_FORMATS:
         path = target / f"{name}.{fmt}"
-        atomic_write(path, lambda tmp, fmt=fmt: fig.savefig(tmp, format=fmt, bbox_inches="tight"))
+        metadata = {"Date": None} if fmt == "svg" else None
+
+        def write(tmp, fmt=fmt, metadata=metadata):
+            with plt.rc_context({"svg.hashsalt": name}):
+                fig.savefig(tmp, format=fmt, bbox_inches="tight", metadata=metadata)
+
+        atomic_write(path, write)
         paths.append(path)
     return paths
 

@@ -79,6 +79,14 @@ def test_save_figure_writes_png_and_svg(tmp_path, reference):
     assert sorted(p.name for p in folder.iterdir()) == ["fig3.png", "fig3.svg"]
 
 
+def test_an_unchanged_figure_is_saved_byte_for_byte_again(tmp_path, reference):
+    first, second = (
+        plots.save_figure(plots.plot_foot_trajectory(reference).figure, "fig3", tmp_path / d)
+        for d in ("a", "b")
+    )
+    assert [p.read_bytes() for p in first] == [p.read_bytes() for p in second]
+
+
 def test_save_figure_defaults_to_results_figures(tmp_path, monkeypatch, reference):
     monkeypatch.setenv("EVOGAIT_RESULTS", str(tmp_path))
     ax = plots.plot_foot_trajectory(reference)
