@@ -388,6 +388,9 @@ def _terrain_claim(data: dict, profile: str, seeds) -> dict[str, Any]:
             f"largest power: {top_power} ({power[top_power]:.0f} W); largest WSM: {top_wsm} "
             f"({wsm[top_wsm]:.3f} m); {len(power)} of {len(FIG5_TERRAINS)} terrains"
         )
+        fell = [t for t, m in data.get("terrain_measures", {}).items() if m.get("fell")]
+        if fell:
+            ours += f"; fell within the test: {', '.join(fell)}"
         if set(power) == set(FIG5_TERRAINS):
             hits = [top_power in UPSTAIRS_TERRAINS, top_wsm in UPSTAIRS_TERRAINS]
             ok, one = all(hits), any(hits)

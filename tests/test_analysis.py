@@ -98,8 +98,14 @@ def test_speed_trends_and_the_terrain_claim_wait_for_all_their_runs(tmp_path):
     assert "2 of 7 terrains" in terrain["ours"]
 
     rows = _walking_claims(
-        tmp_path, {"terrain_mean_power_w": every, "terrain_mean_wsm_m": {**every, "flat": 999.0}}
+        tmp_path,
+        {
+            "terrain_mean_power_w": every,
+            "terrain_mean_wsm_m": {**every, "flat": 999.0},
+            "terrain_measures": {t: {"fell": t == "up_downstairs"} for t in FIG5_TERRAINS},
+        },
     )
     terrain = rows.loc["Upstairs is the costliest terrain (power and WSM)"]
     assert terrain["verdict"] == "partly"  # power is largest upstairs, the WSM on flat ground
     assert terrain["ours"].startswith("largest power: up_downstairs (300 W); largest WSM: flat")
+    assert terrain["ours"].endswith("; fell within the test: up_downstairs")

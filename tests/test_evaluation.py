@@ -282,8 +282,8 @@ def test_walking_notebooks_render_from_a_store_of_smoke_runs(tmp_path):
     assert set(walking["terrain_mean_power_w"]) == {"flat", "upslope_downstairs"}
     assert len(walking["terrain_not_yet_run"]) == 5
     for terrain, video in walking["terrain_videos"].items():
-        path = Path(video["path"])
-        assert path == tmp_path / "videos" / f"{walking['terrain_runs'][terrain]}.gif"
+        assert video["path"] == f"videos/{walking['terrain_runs'][terrain]}.gif"
+        path = tmp_path / video["path"]  # relative to the store: the store can move
         with Image.open(path) as gif:
             assert gif.n_frames == video["frames"] > 0
 
