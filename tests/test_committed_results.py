@@ -1,0 +1,60 @@
+"""The run folders committed under ``results/runs`` are whole, finished runs of this code: each
+holds every file of a complete run, its configuration reproduces its id, and its provenance names
+a clean commit of this repository's history."""
+
+import json
+import subprocess
+from collections import defaultdict
+from pathlib import Path
+
+import pytest
+
+from evogait.experiments import RunConfig
+
+REPO = Path(__file__).resolve().parents[1]
+COMPLETE_RUN_FILES = {
+    "config.json",
+    "provenance.json",
+    "summary.json",
+    "episodes.csv",
+    "candidates.csv",
+    "references.json",
+    "reference.json",
+    "policy.pt",
+}
+
+
+def _git(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(["git", *args], cwd=REPO, capture_output=True, text=True)
+
+
+def _committed_runs() -> dict[str, set[str]]:
+    listing = _git("ls-files", "results/runs")
+    if listing.returncode != 0:
+        pytest.skip("not a git checkout")
+    runs: dict[str, set[str]] = defaultdict(set)
+    for line in listing.stdout.splitlines():
+        run_id, _, name = line.removeprefix("results/runs/").partition("/")
+        runs[run_id].add(name)
+    return dict(runs)
+
+
+@pytest.mark.parametrize("run_id", sorted(_committed_runs()) or ["(none)"])
+def test_a_committed_run_is_complete_and_traceable(run_id):
+    if run_id == "(none)":
+        pytest.skip("no committed runs")
+    files = _committed_runs()[run_id]
+    assert COMPLETE_RUN_FILES <= files, f"{run_id} lacks {sorted(COMPLETE_RUN_FILES - files)}"
+    folder = REPO / "results" / "runs" / run_id
+    config = RunConfig.from_dict(json.loads((folder / "config.json").read_text()))
+    assert config.run_id == run_id
+    provenance = json.loads((folder / "provenance.json").read_text())
+    assert provenance["status"] == "complete"
+    assert provenance["profile"] == config.profile != "smoke"
+    assert provenance["uncommitted_changes"] is False
+    if _git("rev-parse", "--is-shallow-repository").stdout.strip() == "true":
+        return  # a shallow clone lacks the older commits to look up
+    commit = provenance["commit"]
+    assert _git("cat-file", "-e", f"{commit}^{{commit}}").returncode == 0, (
+        f"{run_id} was trained from {commit}, which is not in this repository's history"
+    )
