@@ -216,6 +216,15 @@ def _axes_column(axes, rows: int, width: float = 8.0, height: float = 2.0) -> np
     return np.asarray(new, dtype=object).ravel()
 
 
+LINE_STYLES = ("-", "--", "-.", ":")
+"""Conditions cycle through these as well as through colours, so identical curves stay visible."""
+
+
+def _line_style(i: int) -> dict[str, str]:
+    """The colour and dash of the ``i``-th condition's line."""
+    return {"color": f"C{i}", "linestyle": LINE_STYLES[i % len(LINE_STYLES)]}
+
+
 def plot_body_state(traces: Mapping[str, Trace], axes=None) -> np.ndarray:
     """Fig. 6(b)/(j): roll, pitch [deg] and CoM height [m] over time, one line per condition
     (``traces`` maps a label to a trace). Returns the three Axes."""
@@ -223,10 +232,10 @@ def plot_body_state(traces: Mapping[str, Trace], axes=None) -> np.ndarray:
     for i, (label, trace) in enumerate(traces.items()):
         t = np.asarray(trace["time_s"], dtype=float)
         rpy = np.degrees(np.asarray(trace["roll_pitch_yaw_rad"], dtype=float))
-        colour = f"C{i}"
-        axes[0].plot(t, rpy[:, 0], color=colour, label=label)
-        axes[1].plot(t, rpy[:, 1], color=colour, label=label)
-        axes[2].plot(t, _com_height_m(trace), color=colour, label=label)
+        style = _line_style(i)
+        axes[0].plot(t, rpy[:, 0], label=label, **style)
+        axes[1].plot(t, rpy[:, 1], label=label, **style)
+        axes[2].plot(t, _com_height_m(trace), label=label, **style)
     for ax, name in zip(axes, ("roll [deg]", "pitch [deg]", "CoM height [m]"), strict=True):
         ax.set_ylabel(name)
     axes[-1].set_xlabel("time [s]")
@@ -343,7 +352,7 @@ def plot_power(
         t = np.asarray(trace["time_s"], dtype=float)
         dt = float(t[1] - t[0]) if len(t) > 1 else 1.0
         window = max(1, round(window_s / dt)) if window_s > 0 else 1
-        ax.plot(t, trailing_mean(trace["power_w"], window), color=f"C{i}", label=label)
+        ax.plot(t, trailing_mean(trace["power_w"], window), label=label, **_line_style(i))
     ax.set_xlabel("time [s]")
     ax.set_ylabel(f"power [W]{f' (mean over {window_s:g} s)' if window_s > 0 else ''}")
     if traces:
@@ -356,7 +365,7 @@ def plot_wsm(traces: Mapping[str, Trace], ax: Axes | None = None) -> Axes:
     where fewer than two feet are down). Returns the Axes."""
     ax = _axes(ax)
     for i, (label, trace) in enumerate(traces.items()):
-        ax.plot(trace["time_s"], trace["wsm_m"], color=f"C{i}", label=label)
+        ax.plot(trace["time_s"], trace["wsm_m"], label=label, **_line_style(i))
     ax.set_xlabel("time [s]")
     ax.set_ylabel("WSM [m]")
     if traces:
