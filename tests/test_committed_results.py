@@ -29,21 +29,22 @@ def _git(*args: str) -> subprocess.CompletedProcess:
 
 
 def _committed_runs() -> dict[str, set[str]]:
+    """The files git tracks in each run folder (none outside a git checkout)."""
     listing = _git("ls-files", "results/runs")
-    if listing.returncode != 0:
-        pytest.skip("not a git checkout")
     runs: dict[str, set[str]] = defaultdict(set)
-    for line in listing.stdout.splitlines():
+    for line in listing.stdout.splitlines() if listing.returncode == 0 else []:
         run_id, _, name = line.removeprefix("results/runs/").partition("/")
         runs[run_id].add(name)
     return dict(runs)
 
 
-@pytest.mark.parametrize("run_id", sorted(_committed_runs()) or ["(none)"])
-def test_a_committed_run_is_complete_and_traceable(run_id):
-    if run_id == "(none)":
-        pytest.skip("no committed runs")
-    files = _committed_runs()[run_id]
+COMMITTED_RUNS = _committed_runs()
+SHALLOW_CLONE = _git("rev-parse", "--is-shallow-repository").stdout.strip() == "true"
+"""A shallow clone lacks the older commits that the provenance files name."""
+
+
+@pytest.mark.parametrize(("run_id", "files"), sorted(COMMITTED_RUNS.items()))
+def test_a_committed_run_is_complete_and_traceable(run_id, files):
     assert COMPLETE_RUN_FILES <= files, f"{run_id} lacks {sorted(COMPLETE_RUN_FILES - files)}"
     folder = REPO / "results" / "runs" / run_id
     config = RunConfig.from_dict(json.loads((folder / "config.json").read_text()))
@@ -52,8 +53,8 @@ def test_a_committed_run_is_complete_and_traceable(run_id):
     assert provenance["status"] == "complete"
     assert provenance["profile"] == config.profile != "smoke"
     assert provenance["uncommitted_changes"] is False
-    if _git("rev-parse", "--is-shallow-repository").stdout.strip() == "true":
-        return  # a shallow clone lacks the older commits to look up
+    if SHALLOW_CLONE:
+        return
     commit = provenance["commit"]
     assert _git("cat-file", "-e", f"{commit}^{{commit}}").returncode == 0, (
         f"{run_id} was trained from {commit}, which is not in this repository's history"
