@@ -24,7 +24,7 @@ from pybullet_utils.bullet_client import BulletClient
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 from evogait.env import EnvConfig, QuadrupedEnv
-from evogait.experiments import make_run_config
+from evogait.experiments import PROFILES, make_run_config
 from evogait.robot import get_robot
 from evogait.store import RunFolder
 from evogait.training import Trainer, make_model
@@ -113,20 +113,21 @@ WARMUP_STEPS = 300
 
 def bench_training() -> None:
     torch.set_num_threads(1)
-    config = make_run_config(2, "flat", 0, "quick")
-    schedule = replace(
-        config.schedule,
+    # The bench's own short profile: Table 4's networks and batch, one reference update.
+    PROFILES["bench"] = replace(
+        PROFILES["quick"],
         total_steps=TRAIN_STEPS,
         learning_starts=WARMUP_STEPS,
         first_update_step=TRAIN_STEPS // 2,
         update_every_steps=10 * TRAIN_STEPS,
         ec_generations=1,
         ec_candidates=5,
-        ec_steps=100,
+        ec_steps_range=(100, 100),
         buffer_size=20_000,
         checkpoint_every_steps=10 * TRAIN_STEPS,
     )
-    config = replace(config, schedule=schedule)
+    config = make_run_config(2, "flat", 0, "bench")
+    schedule = config.schedule
     with tempfile.TemporaryDirectory() as root:
         folder = RunFolder(root, config.run_id)
         folder.create(config.to_dict(), config.profile, config.seed)

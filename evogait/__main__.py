@@ -6,7 +6,7 @@ import argparse
 import json
 import sys
 
-from .experiments import ALGORITHMS, GROUPS, PROFILES
+from .experiments import ALGORITHMS, GROUPS, PROFILES, SELECTION_RULES
 
 
 def _add_run_arguments(p: argparse.ArgumentParser) -> None:
@@ -19,6 +19,13 @@ def _add_run_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--algorithm", default="sac", help=f"one of {list(ALGORITHMS)}")
     p.add_argument("--desired-speed", type=float, default=0.5, help="V_d [m/s]")
     p.add_argument("--pushes", action="store_true", help="train with §4.6's external pushes")
+    p.add_argument(
+        "--selection",
+        default="paired",
+        choices=SELECTION_RULES,
+        help="how a reference update accepts a candidate (default: paired re-evaluation; "
+        "paper: the rule as printed)",
+    )
     p.add_argument("--results", default=None, help="results store root (default: results/)")
 
 
@@ -33,6 +40,7 @@ def _config(args: argparse.Namespace):
         args.algorithm,
         desired_speed_m_s=args.desired_speed,
         pushes=args.pushes,
+        selection=args.selection,
     )
 
 

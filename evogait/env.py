@@ -81,8 +81,8 @@ class EnvConfig:
     needs a step below 2·I/kd ≈ 3.5 ms to stay stable)."""
     episode_steps: int = 500
     """Truncation length: 10 s."""
-    action_scale_rad: float = 0.2
-    """Joint increment for a policy action of 1."""
+    action_scale_rad: float = 0.3
+    """Joint increment for a policy action of 1 (the predecessor's 0.3 rad)."""
     spawn_clearance_m: float = 0.01
     """Extra height over Table 2's 0.26 m at spawn, so the feet start just above the ground."""
     initial_joint_noise_rad: float = 0.0
@@ -169,7 +169,6 @@ class _SimState:
     contacts: np.ndarray
     contact_forces_world: np.ndarray
     unexpected_contacts: int
-    terminating_contact: bool
 
 
 class QuadrupedEnv(gym.Env):
@@ -223,7 +222,9 @@ class QuadrupedEnv(gym.Env):
             0.0,
             height + self.robot.initial_base_height_m + self.config.spawn_clearance_m,
         ]
-        self._body = c.loadURDF(self._urdf, spawn, flags=c.URDF_USE_INERTIA_FROM_FILE)
+        flags = c.URDF_USE_INERTIA_FROM_FILE | c.URDF_USE_SELF_COLLISION
+        flags |= c.URDF_USE_SELF_COLLISION_EXCLUDE_PARENT
+        self._body = c.loadURDF(self._urdf, spawn, flags=flags)
         joints = {
             c.getJointInfo(self._body, i)[1].decode(): i for i in range(c.getNumJoints(self._body))
         }
@@ -232,13 +233,11 @@ class QuadrupedEnv(gym.Env):
         }
         self._joint_ids = [joints[n] for n in self.robot.joint_names]
         self._foot_ids = [links[n] for n in self.robot.foot_link_names]
-        self._terminating_links = {-1} | {
-            i for n, i in links.items() if n.endswith(self.robot.terminating_link_suffixes)
-        }
         lower, upper = zip(
             *(c.getJointInfo(self._body, j)[8:10] for j in self._joint_ids), strict=True
         )
         self._joint_lower, self._joint_upper = np.array(lower), np.array(upper)
+        self._exclude_built_in_overlaps()
         noise = self.config.initial_joint_noise_rad
         pose = self.robot.standing_pose_rad + self.np_random.uniform(-noise, noise, NUM_JOINTS)
         for j, q in zip(self._joint_ids, pose, strict=True):
@@ -252,6 +251,17 @@ class QuadrupedEnv(gym.Env):
             [c.getDynamicsInfo(self._body, i)[0] for i in range(-1, c.getNumJoints(self._body))]
         )
         self._weight_n = self._link_masses.sum() * GRAVITY_M_S2
+
+    def _exclude_built_in_overlaps(self) -> None:
+        """Self-collision is on, except between links that already touch in the standing pose:
+        such overlaps belong to the model's construction (the A1's shoulder covers its thigh),
+        not to the robot colliding with itself."""
+        c, body = self._client, self._body
+        for j, q in zip(self._joint_ids, self.robot.standing_pose_rad, strict=True):
+            c.resetJointState(body, j, q)
+        c.performCollisionDetection()
+        for point in c.getContactPoints(bodyA=body, bodyB=body):
+            c.setCollisionFilterPair(body, body, point[3], point[4], 0)
 
     # -- Gymnasium API ------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -389,10 +399,11 @@ class QuadrupedEnv(gym.Env):
         forces = np.zeros((len(LEG_NAMES), 3))
         foot_index = {link: i for i, link in enumerate(self._foot_ids)}
         unexpected: set[int] = set()
-        terminating = False
         for point in c.getContactPoints(bodyA=body):
             link = point[3]
-            if link in foot_index:
+            if point[2] == body:  # self-collision: both links touch where they should not
+                unexpected.update((link, point[4]))
+            elif link in foot_index:
                 i = foot_index[link]
                 contacts[i] = 1.0
                 forces[i] += (
@@ -402,7 +413,6 @@ class QuadrupedEnv(gym.Env):
                 )
             else:
                 unexpected.add(link)
-                terminating |= link in self._terminating_links
         return _SimState(
             base_position=np.asarray(position),
             base_rotation=rotation,
@@ -416,7 +426,6 @@ class QuadrupedEnv(gym.Env):
             contacts=contacts,
             contact_forces_world=forces,
             unexpected_contacts=len(unexpected),
-            terminating_contact=terminating,
         )
 
     def _observation(self, s: _SimState) -> np.ndarray:
@@ -438,10 +447,10 @@ class QuadrupedEnv(gym.Env):
 
     # -- termination --------------------------------------------------------------------------
     def _termination_reason(self, s: _SimState) -> str | None:
-        """Why the episode ends now, or None: ``body_contact`` (trunk, hip or thigh on the
-        terrain), ``tilt`` (roll or pitch beyond the limit), ``fall`` (base too low)."""
-        if s.terminating_contact:
-            return "body_contact"
+        """Why the episode ends now, or None: ``tilt`` (roll or pitch beyond the limit) or
+        ``fall`` (base too low above the terrain). Contacts never end an episode: a body part on
+        the ground or touching another is penalised through C_u (§5: early in training the robot
+        "is mainly in a fall or self-collision state", and R_u dominates)."""
         if max(abs(s.roll_pitch_yaw[0]), abs(s.roll_pitch_yaw[1])) > self.config.max_tilt_rad:
             return "tilt"
         ground = float(self.terrain.height_m(s.base_position[0], s.base_position[1]))

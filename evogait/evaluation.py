@@ -24,7 +24,7 @@ from .experiments import RunConfig
 from .reference import ReferenceGenerator
 from .robot import JOINTS_PER_LEG, LEG_NAMES, NUM_JOINTS, get_robot
 from .store import CorruptRunError, RunFolder, atomic_write, read_json, write_json
-from .terrain import get_terrain
+from .terrain import Terrain, get_terrain
 from .training import base_reference, make_model
 
 PAPER_AVERAGE_SPEEDS_M_S: dict[float, float] = {0.5: 0.59, 1.5: 1.64, 2.5: 2.49}
@@ -56,16 +56,15 @@ def load_reference(config: RunConfig, root=None) -> ReferenceGenerator:
     """The final reference (v_a of ``reference.json``) of a complete run."""
     folder = _complete_run(config, root)
     params = np.array(read_json(folder.file("reference.json"))["parameters"])
-    return base_reference(config.env).with_parameters(params)
+    return base_reference(config).with_parameters(params)
 
 
 def load_policy(config: RunConfig, root=None):
     """The final policy and reference of a complete run; a missing or incomplete run is an
     error that says so."""
     folder = _complete_run(config, root)
-    light = replace(config, schedule=replace(config.schedule, buffer_size=1))
-    env = QuadrupedEnv(config.env, base_reference(config.env))
-    model = make_model(light, DummyVecEnv([lambda: env]))
+    env = QuadrupedEnv(config.env, base_reference(config))
+    model = make_model(config, DummyVecEnv([lambda: env]), buffer_size=1)
     try:
         weights = torch.load(folder.file(RunFolder.POLICY), weights_only=True)
     except (OSError, RuntimeError) as e:
@@ -251,11 +250,13 @@ def walking_test(
     env_config = replace(config.env, initial_joint_noise_rad=EVALUATION_JOINT_NOISE_RAD)
     if pushes is not None:
         env_config = replace(env_config, pushes=bool(pushes))
+    terrain = get_terrain(env_config.terrain)
     measures = [
-        walking_measures(rollout(model, reference, env_config, steps, seed=seed))
+        walking_measures(rollout(model, reference, env_config, steps, seed=seed), terrain)
         for seed in range(episodes)
     ]
     speeds = [m["average_speed_m_s"] for m in measures]
+    per_episode = ("distance_m", "termination_reason", *FEATURE_COUNTS)
     return {
         "run_id": config.run_id,
         "episodes": episodes,
@@ -267,12 +268,36 @@ def walking_test(
         "speeds_m_s": [round(s, 3) for s in speeds],
         "mean_power_w": float(np.mean([m["mean_power_w"] for m in measures])),
         "mean_wsm_m": float(np.nanmean([m["mean_wsm_m"] for m in measures])),
+        "per_episode": [
+            {k: round(m[k], 3) if isinstance(m[k], float) else m[k] for k in per_episode}
+            for m in measures
+        ],
     }
 
 
-def walking_measures(trace: Mapping[str, np.ndarray]) -> dict[str, Any]:
+FEATURE_COUNTS = {
+    "steps_climbed": "step_up",
+    "steps_descended": "step_down",
+    "slopes_climbed": "slope_up",
+    "slopes_descended": "slope_down",
+}
+"""Walking-test counts of terrain features passed, by the feature kind they count."""
+
+
+def features_passed(terrain: Terrain, trace: Mapping[str, np.ndarray]) -> dict[str, int]:
+    """How many risers and slopes of each kind the whole robot got past: those that end behind
+    its rearmost foot at the end of the episode (a robot that fell keeps what it passed)."""
+    rearmost_x = float(np.min(np.asarray(trace["foot_positions_m"])[-1, :, 0]))
+    passed = [f.kind for f in terrain.features() if f.x_end_m < rearmost_x]
+    return {name: passed.count(kind) for name, kind in FEATURE_COUNTS.items()}
+
+
+def walking_measures(
+    trace: Mapping[str, np.ndarray], terrain: Terrain | None = None
+) -> dict[str, Any]:
     """§4.6's numbers of one trace: duration, distance along +x, average speed, mean power
-    (Eq. 12, per-step values), mean WSM over the steps where it is defined, whether it fell."""
+    (Eq. 12, per-step values), mean WSM over the steps where it is defined, whether it fell and
+    why, and, given its ``terrain``, the features it passed (``features_passed``)."""
     wsm = np.asarray(trace["wsm_m"]) if "wsm_m" in trace else wsm_trace_m(trace)
     defined = np.isfinite(wsm)
     reason = str(trace["termination_reason"])
@@ -285,6 +310,7 @@ def walking_measures(trace: Mapping[str, np.ndarray]) -> dict[str, Any]:
         "wsm_defined_fraction": float(np.mean(defined)),
         "fell": reason not in ("timeout", ""),
         "termination_reason": reason,
+        **({} if terrain is None else features_passed(terrain, trace)),
     }
 
 

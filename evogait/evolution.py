@@ -81,11 +81,25 @@ class EvolutionaryOptimizer(ABC):
 
     method: ClassVar[str]
 
-    def __init__(self, dim: int, seed: int, initial: np.ndarray | None, config: Any) -> None:
+    def __init__(
+        self,
+        dim: int,
+        seed: int,
+        initial: np.ndarray | None,
+        config: Any,
+        bounds: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> None:
         if dim < 1:
             raise ValueError(f"dim must be positive, got {dim}")
         self.dim = int(dim)
         self.config = config
+        self.bounds = None
+        """(lower, upper) of the search space: every candidate is clipped into it."""
+        if bounds is not None:
+            lower, upper = (self._vector(b, "bounds") for b in bounds)
+            if np.any(lower > upper):
+                raise ValueError("bounds need lower <= upper in every component")
+            self.bounds = (lower, upper)
         self._initial = self._vector(np.zeros(dim) if initial is None else initial, "initial")
         self._rng = np.random.default_rng(seed)
         self._pending: np.ndarray | None = None
@@ -112,7 +126,10 @@ class EvolutionaryOptimizer(ABC):
     def ask(self) -> np.ndarray:
         """The (N, D) candidates of the current generation."""
         if self._pending is None:
-            self._pending = self._sample()
+            population = self._sample()
+            if self.bounds is not None:
+                population = np.clip(population, *self.bounds)
+            self._pending = population
         return self._pending.copy()
 
     def tell(self, fitness: np.ndarray) -> None:
@@ -191,9 +208,14 @@ class GeneticAlgorithm(EvolutionaryOptimizer):
     method = "ga"
 
     def __init__(
-        self, dim: int, seed: int, initial: np.ndarray | None = None, config: GAConfig | None = None
+        self,
+        dim: int,
+        seed: int,
+        initial: np.ndarray | None = None,
+        config: GAConfig | None = None,
+        bounds: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> None:
-        super().__init__(dim, seed, initial, config if config is not None else GAConfig())
+        super().__init__(dim, seed, initial, config if config is not None else GAConfig(), bounds)
         self._elites: np.ndarray | None = None
 
     @property
@@ -245,8 +267,10 @@ class UniformUpdate(EvolutionaryOptimizer):
         seed: int,
         initial: np.ndarray | None = None,
         config: UniformConfig | None = None,
+        bounds: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> None:
-        super().__init__(dim, seed, initial, config if config is not None else UniformConfig())
+        cfg = config if config is not None else UniformConfig()
+        super().__init__(dim, seed, initial, cfg, bounds)
 
     def _sample(self) -> np.ndarray:
         c = self.config
@@ -266,8 +290,10 @@ class NormalUpdate(EvolutionaryOptimizer):
         seed: int,
         initial: np.ndarray | None = None,
         config: NormalConfig | None = None,
+        bounds: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> None:
-        super().__init__(dim, seed, initial, config if config is not None else NormalConfig())
+        cfg = config if config is not None else NormalConfig()
+        super().__init__(dim, seed, initial, cfg, bounds)
 
     def _sample(self) -> np.ndarray:
         noise = self._rng.standard_normal((self.population_size, self.dim))
@@ -283,12 +309,22 @@ OPTIMIZERS: dict[str, tuple[type[EvolutionaryOptimizer], type]] = {
 
 
 def make_optimizer(
-    method: str, dim: int, seed: int, initial: np.ndarray | None = None, **config: Any
+    method: str,
+    dim: int,
+    seed: int,
+    initial: np.ndarray | None = None,
+    bounds: tuple[np.ndarray, np.ndarray] | None = None,
+    **config: Any,
 ) -> EvolutionaryOptimizer:
-    """The optimizer ``method`` ("ga", "uniform" or "normal"); ``config`` overrides its defaults."""
+    """The optimizer ``method`` ("ga", "uniform" or "normal") over the box ``bounds`` (or all of
+    R^D); ``config`` overrides its defaults."""
     try:
         cls, config_cls = OPTIMIZERS[method]
     except KeyError:
         valid = sorted(OPTIMIZERS)
         raise ValueError(f"unknown optimizer {method!r}; choose one of {valid}") from None
-    return cls(dim, seed, initial, config_cls(**config))
+    try:
+        settings = config_cls(**config)
+    except TypeError as e:
+        raise ValueError(f"malformed settings for optimizer {method!r}: {e}") from None
+    return cls(dim, seed, initial, settings, bounds)

@@ -9,10 +9,18 @@ from __future__ import annotations
 
 import hashlib
 import json
-from dataclasses import MISSING, asdict, dataclass, field, fields
+import math
+from dataclasses import MISSING, asdict, dataclass, field, fields, replace
 from typing import Any
 
+import numpy as np
+
 from .env import EnvConfig
+from .evolution import OPTIMIZERS, make_optimizer
+from .reference import NUM_MARKER_PARAMETERS, ReferenceConfig
+from .robot import get_robot
+from .terrain import L1_M, get_terrain
+from .trajectory import initial_markers, max_foot_lift_m
 
 
 @dataclass(frozen=True)
@@ -50,13 +58,14 @@ class Profile:
     first_update_step: int
     """Training step of the first reference update (§4.3: 10,000)."""
     update_every_steps: int
-    """N_updateRAG: training steps between reference updates (§4.3: 50,000)."""
+    """N_updateRAG: after the first, an update at every multiple of this (§4.3: 50,000)."""
     ec_generations: int
     """N_EC_episode: optimizer generations per update (§4.3: 10)."""
     ec_candidates: int
     """N: candidates per generation (§4.3: 40)."""
-    ec_steps: int
-    """N_EC_step: length of one fitness episode (Algorithm 2), in control steps."""
+    ec_steps_range: tuple[int, int]
+    """Shortest and longest fitness episode N_EC_step (Algorithm 2), in control steps; within
+    it the length follows the terrain and V_d (``fitness_episode_steps``)."""
     episode_steps: int
     """Truncation length of a training episode."""
     batch_size: int
@@ -65,6 +74,12 @@ class Profile:
     """Units in each of the two hidden layers (Table 4: 256)."""
     checkpoint_every_steps: int
     """Training steps between checkpoints (a killed run loses at most this much)."""
+
+    def update_steps(self) -> list[int]:
+        """§4.3: the first update at ``first_update_step``, "then updated again every 50,000
+        steps": at every multiple of ``update_every_steps`` after it (10k, 50k, 100k, …)."""
+        later = range(self.update_every_steps, self.total_steps, self.update_every_steps)
+        return [self.first_update_step, *(s for s in later if s > self.first_update_step)]
 
 
 PROFILES: dict[str, Profile] = {
@@ -75,16 +90,16 @@ PROFILES: dict[str, Profile] = {
         update_every_steps=50_000,
         ec_generations=10,
         ec_candidates=40,
-        ec_steps=200,
+        ec_steps_range=(200, 500),
         episode_steps=500,
         batch_size=256,
         buffer_size=1_000_000,
         hidden_units=256,
         checkpoint_every_steps=25_000,
     ),
-    # The paper's protocol scaled so one run takes about 2 hours on one core of a 2-core machine
-    # (SB3 SAC with Table 4's networks runs at ~30 updates/s there): 15% of the steps; the first
-    # update and the update interval scaled alike; a quarter of the optimizer's evaluations.
+    # The paper's protocol scaled to 15 % of the steps, so that one run takes a few hours on one
+    # core of a 2-core machine: the first update and the update interval scaled alike, a quarter
+    # of the optimizer's evaluations, fitness episodes as long as the paper's.
     "quick": Profile(
         total_steps=150_000,
         learning_starts=5_000,
@@ -92,7 +107,7 @@ PROFILES: dict[str, Profile] = {
         update_every_steps=25_000,
         ec_generations=5,
         ec_candidates=20,
-        ec_steps=200,
+        ec_steps_range=(200, 500),
         episode_steps=500,
         batch_size=256,
         buffer_size=1_000_000,
@@ -107,7 +122,7 @@ PROFILES: dict[str, Profile] = {
         update_every_steps=100,
         ec_generations=2,
         ec_candidates=5,
-        ec_steps=15,
+        ec_steps_range=(15, 15),
         episode_steps=60,
         batch_size=32,
         buffer_size=5_000,
@@ -130,20 +145,139 @@ class SacSettings:
     activation: str = "tanh"
     train_freq: int = 1
     gradient_steps: int = 1
+    deterministic_exploration_std: float = 0.1
+    """Gaussian action noise of DDPG and TD3 (Table 5), in units of the action range."""
+
+
+SELECTION_RULES = ("paired", "paper")
+"""How a reference update accepts a candidate (``UpdateSettings.selection``)."""
+
+
+@dataclass(frozen=True)
+class UpdateSettings:
+    """How a reference update evaluates and accepts candidates (Algorithms 1-2).
+
+    ``paper``: the rule as printed. Each fitness is one episode with the frozen policy's
+    exploration noise from the default start; the best candidate replaces the reference when it
+    beats one baseline episode of the current reference.
+
+    ``paired`` (default): fitness episodes use the frozen policy's deterministic action and
+    common random numbers (every candidate of a generation, and the baseline, start from the
+    same seeded start state). After the last generation the ``reevaluated_candidates`` best
+    distinct candidates of it and the current reference are evaluated again from
+    ``reevaluation_starts`` fresh shared start states; the candidate with the best mean is
+    accepted only if it beats the current reference from every one of those starts (a paired
+    sign test: with 4 starts a candidate no better than the reference passes with probability
+    1/16). Every transition goes into the replay buffer.
+    """
+
+    method: str
+    """``ga``, ``uniform`` or ``normal`` (the group's optimizer)."""
+    optimizer: dict[str, Any]
+    """Settings of the method's optimizer (``evolution.GAConfig`` etc.) as a dict."""
+    fitness_steps: int
+    """N_EC_step: length of a fitness episode [control steps]."""
+    bounds: tuple[tuple[float, ...], tuple[float, ...]] | None = None
+    """(lower, upper) of the search space over v_a (``marker_offset_bounds``)."""
+    selection: str = "paired"
+    fitness_start_noise_rad: float = 0.05
+    """``paired``: uniform noise on each joint of the standing pose at a fitness episode's start,
+    seeded per generation (the start states the candidates share)."""
+    reevaluated_candidates: int = 3
+    reevaluation_starts: int = 4
+
+    def make_optimizer(self, seed: int, initial: np.ndarray | None = None):
+        """The optimizer these settings describe, seeded."""
+        bounds = None if self.bounds is None else tuple(np.array(b) for b in self.bounds)
+        return make_optimizer(
+            self.method, NUM_MARKER_PARAMETERS, seed, initial, bounds, **self.optimizer
+        )
+
+    def __post_init__(self):
+        if self.selection not in SELECTION_RULES:
+            raise ValueError(
+                f"unknown selection {self.selection!r}; choose one of {SELECTION_RULES}"
+            )
+        self.make_optimizer(seed=0)  # validates the settings
+        for name in ("fitness_steps", "reevaluated_candidates", "reevaluation_starts"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be at least 1, got {getattr(self, name)}")
+
+
+ASSESSMENT_MARGIN_M = 0.4
+"""Distance beyond a terrain feature that the whole body needs to have crossed it (about the
+body's length, 0.38 m)."""
+FITNESS_SPEED_MARGIN = 1.25
+"""Fitness episodes last this much longer than walking the distance at V_d would take (the
+robot walks below V_d on slopes and stairs)."""
+
+
+def fitness_episode_steps(terrain: str, desired_speed_m_s: float, schedule: Profile) -> int:
+    """N_EC_step for a terrain (Algorithm 2): long enough that a candidate walking at V_d meets
+    the terrain's first ascent and first descent (or its first feature, for a terrain that has
+    no descent) with the whole body, within the profile's ``ec_steps_range``."""
+    features = get_terrain(terrain).features()
+    descents = [f for f in features if f.kind in ("step_down", "slope_down")]
+    if descents:
+        distance = descents[0].x_end_m
+        # a flight of stairs: all of its risers
+        distance = max([f.x_end_m for f in descents if f.x_start_m - distance < L1_M] + [distance])
+    elif features:
+        distance = min(features[0].x_end_m, features[0].x_start_m + L1_M)
+    else:
+        distance = -ASSESSMENT_MARGIN_M
+    seconds = FITNESS_SPEED_MARGIN * (distance + ASSESSMENT_MARGIN_M) / desired_speed_m_s
+    control_period_s = EnvConfig().control_period_s
+    steps = math.ceil((ReferenceConfig().startup_s + seconds) / control_period_s)
+    low, high = schedule.ec_steps_range
+    return int(min(max(steps, low), high))
+
+
+def marker_offset_bounds(
+    reference: ReferenceConfig, robot: str
+) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """The GA's search space: each marker may move ±``2·sl`` along x and, along z, from 5 cm
+    below its φ0 height up to the highest point the leg reaches straight above its standing
+    foot (knee at its limit), so a higher swing is reachable and no candidate wastes its
+    evaluation on a target the inverse kinematics would clamp."""
+    markers = initial_markers(reference.trajectory)
+    reach = max_foot_lift_m(get_robot(robot))
+    dx = 2 * reference.trajectory.step_length_m
+    lower, upper = [], []
+    for _, z in markers:
+        lower += [-dx, -MARKER_DROP_M]
+        upper += [dx, round(float(reach - z), 6)]
+    return tuple(lower), tuple(upper)
+
+
+MARKER_DROP_M = 0.05
+"""How far below its φ0 height the GA may move a marker."""
 
 
 @dataclass(frozen=True)
 class RunConfig:
-    """Everything one training run depends on; written as ``config.json`` into the run."""
+    """Everything one training run depends on; written as ``config.json`` into the run.
+
+    The choices are the group, terrain, seed, profile, algorithm, V_d and pushes; ``schedule``,
+    ``env`` and ``update`` are resolved from them when left out, and when given they must agree
+    with them (a run id can never describe another experiment than the one it ran).
+    """
 
     group: int
     terrain: str
     seed: int
     profile: str
     algorithm: str = "sac"
-    schedule: Profile = field(default_factory=lambda: PROFILES["smoke"])
+    desired_speed_m_s: float = 0.5
+    """V_d of the reward."""
+    pushes: bool = False
+    """§4.6's external pushes during training."""
+    schedule: Profile | None = None
     sac: SacSettings = field(default_factory=SacSettings)
-    env: EnvConfig = field(default_factory=EnvConfig)
+    env: EnvConfig | None = None
+    reference: ReferenceConfig = field(default_factory=ReferenceConfig)
+    update: UpdateSettings | None = None
+    """How the reference is updated; None for the groups with a fixed reference."""
     torch_threads: int = 1
     """CPU threads for torch; 1 lets two runs share a 2-core machine."""
 
@@ -154,6 +288,61 @@ class RunConfig:
             raise ValueError(f"unknown algorithm {self.algorithm!r}; choose one of {ALGORITHMS}")
         if self.profile not in PROFILES:
             raise ValueError(f"unknown profile {self.profile!r}; choose one of {sorted(PROFILES)}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not 0 <= self.seed:
+            raise ValueError(f"seed must be a non-negative integer, got {self.seed!r}")
+        if not (math.isfinite(self.desired_speed_m_s) and 0 < self.desired_speed_m_s <= 5):
+            raise ValueError(
+                f"desired_speed_m_s must be a number in (0, 5] m/s, got {self.desired_speed_m_s!r}"
+            )
+        schedule = PROFILES[self.profile]
+        if self.schedule is None:
+            object.__setattr__(self, "schedule", schedule)
+        elif self.schedule != schedule:
+            raise ValueError(f"schedule does not match profile {self.profile!r}: {self.schedule}")
+        if self.env is None:
+            object.__setattr__(self, "env", self._resolved_env())
+        else:
+            self._check_env(self.env)
+        update = self._resolved_update()
+        if self.update is None:
+            object.__setattr__(self, "update", update)
+        elif update is None:
+            raise ValueError(f"group {self.group} has a fixed reference: update must be None")
+        elif self.update.method != update.method:
+            raise ValueError(
+                f"update method {self.update.method!r} is not group {self.group}'s "
+                f"{update.method!r}"
+            )
+
+    def _resolved_env(self) -> EnvConfig:
+        return EnvConfig(
+            terrain=self.terrain,
+            observation_dim=self.group_spec.observation_dim,
+            episode_steps=PROFILES[self.profile].episode_steps,
+            desired_speed_m_s=float(self.desired_speed_m_s),
+            pushes=bool(self.pushes),
+        )
+
+    def _check_env(self, env: EnvConfig) -> None:
+        expected = self._resolved_env()
+        for name in ("terrain", "observation_dim", "episode_steps", "desired_speed_m_s", "pushes"):
+            if getattr(env, name) != getattr(expected, name):
+                raise ValueError(
+                    f"env.{name} = {getattr(env, name)!r} contradicts the run's "
+                    f"{getattr(expected, name)!r} (from its group, terrain, profile, V_d, pushes)"
+                )
+
+    def _resolved_update(self) -> UpdateSettings | None:
+        method = self.group_spec.reference_update
+        if method is None:
+            return None
+        schedule = PROFILES[self.profile]
+        return UpdateSettings(
+            method=method,
+            optimizer=asdict(OPTIMIZERS[method][1](population_size=schedule.ec_candidates)),
+            fitness_steps=fitness_episode_steps(self.terrain, self.desired_speed_m_s, schedule),
+            bounds=marker_offset_bounds(self.reference, self.env.robot),
+        )
 
     @property
     def group_spec(self) -> Group:
@@ -168,21 +357,36 @@ class RunConfig:
         _check_keys(cls, data)
         _check_keys(Profile, data["schedule"])
         _check_keys(SacSettings, data["sac"])
+        update = data.get("update")
+        if update is not None:
+            _check_keys(UpdateSettings, update)
+            if update.get("bounds") is not None:
+                update = {**update, "bounds": tuple(tuple(b) for b in update["bounds"])}
+        schedule = {**data["schedule"], "ec_steps_range": tuple(data["schedule"]["ec_steps_range"])}
         return cls(
             **{
                 **data,
-                "schedule": Profile(**data["schedule"]),
+                "schedule": Profile(**schedule),
                 "sac": SacSettings(**data["sac"]),
                 "env": EnvConfig.from_dict(data["env"]),
+                "reference": ReferenceConfig.from_dict(data["reference"]),
+                "update": None if update is None else UpdateSettings(**update),
             }
         )
 
     @property
     def run_id(self) -> str:
-        """``g<group>-<terrain>-<algorithm>-s<seed>-<profile>-<hash of the resolved config>``."""
+        """``g<group>-<terrain>-<algorithm>[-v<V_d>][-push]-s<seed>-<profile>-<hash>``: V_d
+        and pushes appear when they differ from 0.5 m/s and off; the hash is of the whole
+        resolved configuration."""
         blob = json.dumps(self.to_dict(), sort_keys=True).encode()
         digest = hashlib.sha256(blob).hexdigest()[:8]
-        return f"g{self.group}-{self.terrain}-{self.algorithm}-s{self.seed}-{self.profile}-{digest}"
+        tags = [f"g{self.group}", self.terrain, self.algorithm]
+        if self.desired_speed_m_s != EnvConfig().desired_speed_m_s:
+            tags.append(f"v{self.desired_speed_m_s:g}")
+        if self.pushes:
+            tags.append("push")
+        return "-".join([*tags, f"s{self.seed}", self.profile, digest])
 
 
 def _check_keys(cls, data: dict[str, Any]) -> None:
@@ -205,32 +409,18 @@ def make_run_config(
     seed: int,
     profile: str,
     algorithm: str = "sac",
-    **env_overrides: Any,
+    desired_speed_m_s: float = 0.5,
+    pushes: bool = False,
+    selection: str = "paired",
 ) -> RunConfig:
-    """Resolve a run: the group's observation, the profile's schedule, the terrain, any
-    environment overrides (``desired_speed_m_s``, ``pushes``)."""
-    if profile not in PROFILES:
-        raise ValueError(f"unknown profile {profile!r}; choose one of {sorted(PROFILES)}")
-    if group not in GROUPS:
-        raise ValueError(f"unknown group {group!r}; choose one of {sorted(GROUPS)}")
-    schedule = PROFILES[profile]
-    env = EnvConfig.from_dict(
-        {
-            "terrain": terrain,
-            "observation_dim": GROUPS[group].observation_dim,
-            "episode_steps": schedule.episode_steps,
-            **env_overrides,
-        }
-    )
-    return RunConfig(
-        group=group,
-        terrain=terrain,
-        seed=seed,
-        profile=profile,
-        algorithm=algorithm,
-        schedule=schedule,
-        env=env,
-    )
+    """Resolve a run of the study from its choices (the paper-literal selection rule on
+    request: ``selection="paper"``)."""
+    config = RunConfig(group, terrain, seed, profile, algorithm, desired_speed_m_s, pushes)
+    if selection != "paired" and config.update is not None:
+        config = replace(config, update=replace(config.update, selection=selection))
+    elif selection not in SELECTION_RULES:
+        raise ValueError(f"unknown selection {selection!r}; choose one of {SELECTION_RULES}")
+    return config
 
 
 FIG5_TERRAINS = (

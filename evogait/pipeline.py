@@ -37,15 +37,18 @@ ANALYSIS_TIMEOUT_S = 3600
 
 
 def run_parameters(config: RunConfig, root: Path) -> dict:
-    """The training notebook's parameters for one run of the grid."""
+    """The training notebook's parameters for one run of the grid: the run's choices and its
+    id, which the notebook checks against the configuration it resolves."""
     return {
         "group": config.group,
         "terrain": config.terrain,
         "seed": config.seed,
         "profile": config.profile,
         "algorithm": config.algorithm,
-        "desired_speed_m_s": config.env.desired_speed_m_s,
-        "pushes": config.env.pushes,
+        "desired_speed_m_s": config.desired_speed_m_s,
+        "pushes": config.pushes,
+        "selection": "paired" if config.update is None else config.update.selection,
+        "run_id": config.run_id,
         "results": str(root),
     }
 

@@ -18,6 +18,8 @@ give a 12-D joint reference; the foot-space output is what the markers of Fig. 3
 from __future__ import annotations
 
 import math
+from dataclasses import asdict, dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -30,7 +32,7 @@ from evogait.cpg import (
     leg_rhythm_signals,
     limit_cycle_point,
 )
-from evogait.rbfn import RBFNetwork
+from evogait.rbfn import RBFNetwork, RBFNParams
 from evogait.robot import LEG_NAMES, LegGeometry, RobotSpec, side_sign
 from evogait.trajectory import (
     TrajectoryParams,
@@ -42,6 +44,37 @@ from evogait.trajectory import (
 
 NUM_MARKER_PARAMETERS = 2 * len(initial_markers())
 """Length of v_a: an additive (Δx, Δz) [m] per marker (12 for the k = 6 markers)."""
+
+
+@dataclass(frozen=True)
+class ReferenceConfig:
+    """Every setting of the Reference Action Generator (Fig. 2, Algorithm 1): φ0's shape, the
+    gait period T, the start-up ramp, the Hopf oscillator's convergence gain α and the RBFN's
+    H, σ² and fit. Part of every run's configuration (``RunConfig.reference``)."""
+
+    trajectory: TrajectoryParams = field(default_factory=TrajectoryParams)
+    period_s: float = GAIT_PERIOD_S
+    """T of Eq. (8) [s]."""
+    startup_s: float = GAIT_PERIOD_S
+    """Length of the blend from the standing pose onto the cycle at the start of an episode."""
+    hopf_alpha_per_s: float = HopfParams().alpha_per_s
+    """Convergence gain α of the Hopf oscillator."""
+    rbf: RBFNParams = field(default_factory=RBFNParams)
+    """H, σ²_RBF and the fit of Eq. (7)-(9)."""
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> ReferenceConfig:
+        """Inverse of ``to_dict``; unknown keys are errors that name them."""
+        known = set(cls.__dataclass_fields__)
+        if set(data) - known:
+            raise ValueError(f"unknown ReferenceConfig fields {sorted(set(data) - known)}")
+        data = dict(data)
+        data["trajectory"] = TrajectoryParams(**data.get("trajectory", {}))
+        data["rbf"] = RBFNParams(**data.get("rbf", {}))
+        return cls(**data)
 
 
 class ReferenceGenerator:
@@ -59,6 +92,8 @@ class ReferenceGenerator:
         period_s: float = GAIT_PERIOD_S,
         marker_offsets_m: np.ndarray | None = None,
         startup_s: float = GAIT_PERIOD_S,
+        hopf_alpha_per_s: float = HopfParams().alpha_per_s,
+        rbf: RBFNParams | None = None,
     ) -> None:
         if startup_s < 0:
             raise ValueError(f"startup_s must be >= 0, got {startup_s}")
@@ -78,9 +113,10 @@ class ReferenceGenerator:
                 f"got shape {np.shape(marker_offsets_m)}"
             )
         self._offsets = offsets
-        self._hopf = HopfParams(period_s=self.period_s)
+        self._hopf = HopfParams(period_s=self.period_s, alpha_per_s=hopf_alpha_per_s)
+        self._rbf = rbf if rbf is not None else RBFNParams()
         self._oscillator = HopfOscillator(self._hopf)
-        self.network = RBFNetwork.fit(self.markers(), oscillator=self._hopf)
+        self.network = RBFNetwork.fit(self.markers(), params=self._rbf, oscillator=self._hopf)
         """The RBFN fitted to the current markers (its ``max_fit_error_m`` reports the fit)."""
         self._sides = np.array([side_sign(leg) for leg in range(len(LEG_NAMES))])
         self._nominal_feet = np.stack(
@@ -91,19 +127,21 @@ class ReferenceGenerator:
     def for_robot(
         cls,
         spec: RobotSpec,
-        trajectory: TrajectoryParams | None = None,
-        period_s: float = GAIT_PERIOD_S,
+        config: ReferenceConfig | None = None,
         marker_offsets_m: np.ndarray | None = None,
-        startup_s: float = GAIT_PERIOD_S,
     ) -> ReferenceGenerator:
-        """A generator for ``spec``'s legs around its standing pose (Table 2)."""
+        """A generator with ``config``'s settings for ``spec``'s legs around its standing pose
+        (Table 2)."""
+        c = config if config is not None else ReferenceConfig()
         return cls(
             spec.legs,
             spec.initial_motor_angles_rad,
-            trajectory,
-            period_s,
+            c.trajectory,
+            c.period_s,
             marker_offsets_m,
-            startup_s,
+            c.startup_s,
+            c.hopf_alpha_per_s,
+            c.rbf,
         )
 
     # --- the ReferenceGait protocol -------------------------------------------------------------
@@ -142,6 +180,8 @@ class ReferenceGenerator:
             self.period_s,
             vector,
             self.startup_s,
+            self._hopf.alpha_per_s,
+            self._rbf,
         )
 
     def markers(self) -> np.ndarray:

@@ -45,6 +45,8 @@ class LegGeometry:
     """Knee joint to the centre of the foot sphere."""
     foot_radius_m: float
     """Radius of the spherical foot."""
+    knee_min_rad: float
+    """The knee's most flexed angle (its lower joint limit)."""
 
     def hip_position_m(self, leg: int) -> np.ndarray:
         """Position of leg ``leg``'s abduction axis in the base frame."""
@@ -70,8 +72,6 @@ class RobotSpec:
     """The 12 actuated joints in the package's joint order."""
     foot_link_names: tuple[str, ...]
     """The four foot links in leg order; contacts of any other link are unexpected."""
-    terminating_link_suffixes: tuple[str, ...]
-    """Links (besides the base) whose ground contact ends an episode: the body and thighs."""
     kp: tuple[float, float, float]
     """PD stiffness for abduction, hip, knee [N·m/rad] (Table 2)."""
     kd: tuple[float, float, float]
@@ -134,12 +134,12 @@ GO1 = RobotSpec(
         thigh_length_m=0.2,
         shank_length_m=0.2,
         foot_radius_m=0.02,
+        knee_min_rad=GO1_JOINT_LIMITS_RAD["knee"][0],
     ),
     joint_names=tuple(
         f"{leg}_{j}_joint" for leg in LEG_NAMES for j in ("abduction", "hip", "knee")
     ),
     foot_link_names=tuple(f"{leg}_foot" for leg in LEG_NAMES),
-    terminating_link_suffixes=("_hip", "_thigh"),
     total_mass_kg=10.5 + 4 * sum(GO1_LINK_MASSES_KG.values()),
     **TABLE2_COMMON,
 )
@@ -153,10 +153,10 @@ A1 = RobotSpec(
         thigh_length_m=0.2,
         shank_length_m=0.2,
         foot_radius_m=0.02,
+        knee_min_rad=-2.6965,  # the lower limit of the A1's knee in pybullet_data's URDF
     ),
     joint_names=tuple(f"{leg}_{j}_joint" for leg in LEG_NAMES for j in ("hip", "upper", "lower")),
     foot_link_names=tuple(f"{leg}_toe" for leg in LEG_NAMES),
-    terminating_link_suffixes=("_hip", "_upper"),
     total_mass_kg=float("nan"),  # read from the URDF when loaded; see Robot.total_mass_kg
     **TABLE2_COMMON,
 )

@@ -5,12 +5,12 @@ plane at z = 0. Flat pieces and stair treads become boxes standing on the plane;
 boxes tilted so that their top face runs along the profile. The robot starts at x = 0, facing +x,
 with 2 m of flat ground behind it, on the first piece of the profile.
 
-Combined terrains (Fig. 4b) repeat a unit N = 10 times; one unit is
-``flat l0 | ascent | plateau l2 | descent`` with l0 = 1 m, l2 = 1.65 m; a slope ascent or
-descent spans l1 = 1 m horizontally, a stair ascent or descent is two steps of rise h = 0.15 m
-on treads of l1 / 2. Both rise 2·h = 0.30 m, so a unit returns to its starting height. The paper
-gives l0, l1, l2, h and N but not how they combine: this reading is recorded in
-``docs/interpretations.md``.
+Combined terrains (Fig. 4b): the robot starts in the middle of a flat l0 = 1 m; then a unit
+``ascent | descent | flat l2`` is repeated N = 10 times, l2 = 1.65 m. An ascent or a descent
+spans l1 = 1 m horizontally: a slope rises 2·h = 0.30 m over it, a flight of stairs is two
+risers of h = 0.15 m on treads of l1 / 2. The paper gives l0, l1, l2, h and N but not how they
+combine; this reading fits §4.6's timeline of the upslope-downstairs walk (descent from 2.4 s)
+and is recorded, with the evidence, in ``docs/interpretations.md``.
 """
 
 from __future__ import annotations
@@ -49,6 +49,19 @@ class Piece:
 
 
 @dataclass(frozen=True)
+class Feature:
+    """An ascent or descent of a profile: a stair's riser (``x_start_m == x_end_m``) or a slope."""
+
+    kind: str
+    """``step_up``, ``step_down``, ``slope_up`` or ``slope_down``."""
+    x_start_m: float
+    x_end_m: float
+
+
+FEATURE_KINDS = ("step_up", "step_down", "slope_up", "slope_down")
+
+
+@dataclass(frozen=True)
 class Terrain:
     """A named height profile; ``pieces`` are contiguous in x and sorted."""
 
@@ -64,6 +77,21 @@ class Terrain:
             frac = (x - p.x_start_m) / (p.x_end_m - p.x_start_m)
             z = np.where(inside, p.z_start_m + frac * (p.z_end_m - p.z_start_m), z)
         return z
+
+    def features(self) -> tuple[Feature, ...]:
+        """The ascents and descents along x, in order: every riser of a stair (``step_up`` /
+        ``step_down``, zero length) and every slope (``slope_up`` / ``slope_down``)."""
+        found: list[Feature] = []
+        for before, piece in zip(self.pieces, self.pieces[1:], strict=False):
+            if piece.z_start_m != before.z_end_m:
+                kind = "step_up" if piece.z_start_m > before.z_end_m else "step_down"
+                found.append(Feature(kind, piece.x_start_m, piece.x_start_m))
+        for piece in self.pieces:
+            if piece.z_end_m != piece.z_start_m:
+                kind = "slope_up" if piece.z_end_m > piece.z_start_m else "slope_down"
+                found.append(Feature(kind, piece.x_start_m, piece.x_end_m))
+        found.sort(key=lambda f: f.x_start_m)
+        return tuple(found)
 
     def build(self, client) -> list[int]:
         """Create the terrain's static bodies in a PyBullet client; returns their ids."""
@@ -83,29 +111,46 @@ def _plane(client) -> int:
 
 
 def _piece_body(client, p: Piece) -> int:
-    """A box whose top face is the piece: flat pieces stand on the plane, slopes are tilted."""
+    """A solid under the piece, from the plane up to its top face: a box for a flat piece, a
+    prism with vertical ends for a slope (so that a slope ending at a step down has a clean
+    edge)."""
     length = p.x_end_m - p.x_start_m
-    rise = p.z_end_m - p.z_start_m
-    if rise == 0.0:
+    if p.z_start_m == p.z_end_m:
         half = [length / 2, WIDTH_M / 2, p.z_start_m / 2]
+        shape = client.createCollisionShape(client.GEOM_BOX, halfExtents=half)
+        visual = client.createVisualShape(client.GEOM_BOX, halfExtents=half, rgbaColor=COLOUR)
         centre = [p.x_start_m + length / 2, 0.0, p.z_start_m / 2]
-        orientation = [0.0, 0.0, 0.0, 1.0]
     else:
-        thickness = 0.2
-        slope_length = math.hypot(length, rise)
-        angle = math.atan2(rise, length)
-        half = [slope_length / 2, WIDTH_M / 2, thickness / 2]
-        normal = np.array([-math.sin(angle), 0.0, math.cos(angle)])
-        mid_top = np.array([p.x_start_m + length / 2, 0.0, p.z_start_m + rise / 2])
-        centre = list(mid_top - normal * thickness / 2)
-        orientation = client.getQuaternionFromEuler([0.0, -angle, 0.0])
-    shape = client.createCollisionShape(client.GEOM_BOX, halfExtents=half)
-    visual = client.createVisualShape(
-        client.GEOM_BOX, halfExtents=half, rgbaColor=[0.6, 0.6, 0.55, 1.0]
-    )
-    body = client.createMultiBody(0, shape, visual, centre, orientation)
+        outline = [(p.x_start_m, 0.0), (p.x_end_m, 0.0), (p.x_end_m, p.z_end_m)]
+        outline += [(p.x_start_m, p.z_start_m)]
+        outline = [c for i, c in enumerate(outline) if c not in outline[:i]]  # z = 0 corners
+        vertices, indices = _prism(outline)
+        shape = client.createCollisionShape(client.GEOM_MESH, vertices=vertices)
+        visual = client.createVisualShape(
+            client.GEOM_MESH, vertices=vertices, indices=indices, rgbaColor=COLOUR
+        )
+        centre = [0.0, 0.0, 0.0]
+    body = client.createMultiBody(0, shape, visual, centre)
     client.changeDynamics(body, -1, lateralFriction=FRICTION)
     return body
+
+
+COLOUR = [0.6, 0.6, 0.55, 1.0]
+
+
+def _prism(outline: list[tuple[float, float]]) -> tuple[list[list[float]], list[int]]:
+    """The convex (x, z) polygon ``outline`` extruded across the terrain's width: its vertices
+    (the first copy at −y, the second at +y) and its faces as triangles of vertex indices."""
+    n = len(outline)
+    vertices = [[x, y, z] for y in (-WIDTH_M / 2, WIDTH_M / 2) for x, z in outline]
+    caps = [(0, i, i + 1) for i in range(1, n - 1)] + [
+        (n, n + i + 1, n + i) for i in range(1, n - 1)
+    ]
+    sides = []
+    for i in range(n):
+        j = (i + 1) % n
+        sides += [(i, j + n, j), (i, i + n, j + n)]
+    return vertices, [k for triangle in caps + sides for k in triangle]
 
 
 class _ProfileBuilder:
@@ -153,12 +198,11 @@ COMBINED = {
 
 def _combined(name: str) -> Terrain:
     ascent, descent = COMBINED[name]
-    b = _ProfileBuilder().flat(LEAD_IN_M)
+    b = _ProfileBuilder().flat(LEAD_IN_M + L0_M / 2)
     for _ in range(UNITS):
-        b.flat(L0_M)
         ASCENTS[ascent](b)
-        b.flat(L2_M)
         ASCENTS[descent](b)
+        b.flat(L2_M)
     return Terrain(name, tuple(b.pieces))
 
 

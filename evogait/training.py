@@ -3,10 +3,10 @@ algorithm (Algorithms 1-2) improves every N_updateRAG steps, both sharing one re
 
 The two learners are locked in turn. Between reference updates SAC trains on the environment
 with the current reference fixed; at an update the policy is frozen and the optimizer evaluates
-candidate references, each by one episode of N_EC_step steps with the frozen policy and its
-exploration noise (Algorithm 2), every transition going into SAC's replay buffer. An update
-starts with one baseline episode of the current reference (Algorithm 1, line 4) and accepts the
-best candidate only if it beats that baseline.
+candidate references, each by one episode of N_EC_step steps with the frozen policy (Algorithm
+2), every transition going into SAC's replay buffer. An update starts with one baseline episode
+of the current reference (Algorithm 1, line 4); how it accepts a candidate is the run's
+selection rule (``experiments.UpdateSettings``: the paper's, or paired re-evaluation).
 
 Resume: the run checkpoints every ``checkpoint_every_steps`` and at every update (policy,
 optimizers, replay buffer, reference, optimizer state, every random generator). Training
@@ -20,7 +20,7 @@ import json
 import random
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -33,7 +33,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 from tqdm import tqdm
 
 from .env import EnvConfig, QuadrupedEnv
-from .evolution import EvolutionaryOptimizer, make_optimizer
+from .evolution import EvolutionaryOptimizer
 from .experiments import RunConfig
 from .reference import ReferenceGenerator
 from .rewards import RewardWeights
@@ -51,22 +51,34 @@ from .store import (
 
 ACTIVATIONS = {"tanh": torch.nn.Tanh, "relu": torch.nn.ReLU}
 ALGORITHM_CLASSES: dict[str, type[BaseAlgorithm]] = {"sac": SAC, "td3": TD3, "ddpg": DDPG}
-DETERMINISTIC_EXPLORATION_STD = 0.1
-"""Gaussian action noise of DDPG and TD3 (Table 5), in units of the action range."""
 TERM_NAMES = tuple(RewardWeights().as_dict())
 
 
-def base_reference(env_config: EnvConfig) -> ReferenceGenerator:
-    """φ0's generator (v_a = 0) for the run's robot: the fixed reference of groups 0 and 1."""
-    return ReferenceGenerator.for_robot(get_robot(env_config.robot))
+def base_reference(config: RunConfig) -> ReferenceGenerator:
+    """φ0's generator (v_a = 0) with the run's reference settings for its robot: the fixed
+    reference of groups 0 and 1, the start of the others."""
+    return ReferenceGenerator.for_robot(get_robot(config.env.robot), config.reference)
 
 
-def make_model(config: RunConfig, env: DummyVecEnv) -> BaseAlgorithm:
-    """The RL learner with Table 4's settings (two hidden layers, tanh) for ``config.algorithm``."""
+def fitness_env_config(config: RunConfig) -> EnvConfig:
+    """The environment of fitness episodes: the run's, N_EC_step long, and under the ``paired``
+    rule with the seeded start-state noise that the candidates of an update share."""
+    env = replace(config.env)
+    if config.update is None:
+        return env
+    noise = config.update.fitness_start_noise_rad if config.update.selection == "paired" else 0.0
+    return replace(env, episode_steps=config.update.fitness_steps, initial_joint_noise_rad=noise)
+
+
+def make_model(
+    config: RunConfig, env: DummyVecEnv, buffer_size: int | None = None
+) -> BaseAlgorithm:
+    """The RL learner with Table 4's settings (two hidden layers, tanh) for ``config.algorithm``
+    (``buffer_size`` overrides the schedule's, for a model that only evaluates)."""
     s, p = config.sac, config.schedule
     kwargs: dict[str, Any] = dict(
         learning_rate=s.learning_rate,
-        buffer_size=p.buffer_size,
+        buffer_size=p.buffer_size if buffer_size is None else buffer_size,
         learning_starts=p.learning_starts,
         batch_size=p.batch_size,
         tau=s.tau,
@@ -85,7 +97,7 @@ def make_model(config: RunConfig, env: DummyVecEnv) -> BaseAlgorithm:
     else:
         dim = env.action_space.shape[0]
         kwargs["action_noise"] = NormalActionNoise(
-            np.zeros(dim), DETERMINISTIC_EXPLORATION_STD * np.ones(dim)
+            np.zeros(dim), s.deterministic_exploration_std * np.ones(dim)
         )
     return ALGORITHM_CLASSES[config.algorithm]("MlpPolicy", env, **kwargs)
 
@@ -148,11 +160,8 @@ class UpdatePlan:
     config: RunConfig
 
     def update_steps(self) -> list[int]:
-        """§4.3: the first update at ``first_update_step``, then every ``update_every_steps``."""
-        p = self.config.schedule
-        if self.config.group_spec.reference_update is None:
-            return []
-        return list(range(p.first_update_step, p.total_steps, p.update_every_steps))
+        """§4.3's schedule (``Profile.update_steps``); none for a fixed reference."""
+        return [] if self.config.update is None else self.config.schedule.update_steps()
 
     def boundaries(self) -> list[int]:
         """Every step where training pauses: updates, checkpoints and the end."""
@@ -170,24 +179,15 @@ class Trainer:
         self.progress = progress
         torch.set_num_threads(config.torch_threads)
         self._seed_everything(config.seed)
-        self.reference = base_reference(config.env)
+        self.reference = base_reference(config)
         self.train_env = DummyVecEnv([lambda: QuadrupedEnv(config.env, self.reference)])
         self.train_env.seed(config.seed)
-        ec_config = EnvConfig.from_dict(
-            {**config.env.to_dict(), "episode_steps": config.schedule.ec_steps}
-        )
-        self.ec_env = QuadrupedEnv(ec_config, self.reference)
+        self.ec_env = QuadrupedEnv(fitness_env_config(config), self.reference)
         self.ec_env.reset(seed=config.seed + 1)
         self.model = make_model(config, self.train_env)
         self.optimizer: EvolutionaryOptimizer | None = None
-        method = config.group_spec.reference_update
-        if method is not None:
-            self.optimizer = make_optimizer(
-                method,
-                self.reference.parameter_vector.size,
-                config.seed,
-                population_size=config.schedule.ec_candidates,
-            )
+        if config.update is not None:
+            self.optimizer = config.update.make_optimizer(config.seed)
         self.episodes: list[dict[str, Any]] = []
         self.candidates: list[dict[str, Any]] = []
         self.references: list[dict[str, Any]] = []
@@ -262,16 +262,22 @@ class Trainer:
         self.model._last_obs = None
 
     # -- Algorithm 1 and 2 --------------------------------------------------------------------
-    def evaluate_candidate(self, parameters: np.ndarray) -> tuple[float, int]:
-        """Algorithm 2: one episode of the candidate reference with the frozen policy and its
-        exploration noise; every transition is appended to the replay buffer. Returns the
-        fitness (the episode's total reward) and the number of transitions."""
+    def evaluate_candidate(
+        self, parameters: np.ndarray, start_seed: int | None = None
+    ) -> tuple[float, int]:
+        """Algorithm 2: one episode of the candidate reference with the frozen policy; every
+        transition is appended to the replay buffer. Under the ``paired`` rule the action is the
+        policy's deterministic one and the episode starts from the start state ``start_seed``
+        draws; under the ``paper`` rule SAC samples its action (DDPG and TD3 add their noise)
+        and the start follows the environment's own generator. Returns the fitness (the
+        episode's total reward) and the number of transitions."""
         env = self.ec_env
         env.set_reference(self.reference.with_parameters(parameters))
-        obs, _ = env.reset()
+        obs, _ = env.reset(seed=start_seed)
         fitness, steps = 0.0, 0
-        deterministic = self.config.algorithm != "sac"
-        noise = self.model.action_noise
+        paired = self.config.update.selection == "paired"
+        deterministic = paired or self.config.algorithm != "sac"
+        noise = None if paired else self.model.action_noise
         while True:
             action, _ = self.model.predict(obs, deterministic=deterministic)
             if noise is not None:
@@ -291,52 +297,102 @@ class Trainer:
             if terminated or truncated:
                 return fitness, steps
 
-    def update_reference(self, step: int) -> None:
-        """Algorithm 1: baseline, N_EC_episode generations of N candidates, accept the best if
-        it beats the baseline; the training environment then uses the accepted reference."""
-        assert self.optimizer is not None
-        self.reference_update += 1
-        current = self.reference.parameter_vector
-        baseline, n = self.evaluate_candidate(current)
+    def _evaluate(self, step, phase, generation, index, parameters, start_seed=None) -> float:
+        """Evaluate one candidate and record it in the candidates table."""
+        fitness, n = self.evaluate_candidate(parameters, start_seed)
         self.ec_transitions += n
-        self._record_candidate(step, -1, -1, baseline, current, n)
-        self.optimizer.set_best(current, baseline)
-        for generation in range(self.config.schedule.ec_generations):
-            population = self.optimizer.ask()
-            fitness = []
-            for i, candidate in enumerate(population):
-                f, n = self.evaluate_candidate(candidate)
-                self.ec_transitions += n
-                fitness.append(f)
-                self._record_candidate(step, generation, i, f, candidate, n)
-            self.optimizer.tell(np.array(fitness))
-        accepted = self.optimizer.best_fitness > baseline
-        if accepted:
-            self.reference = self.reference.with_parameters(self.optimizer.best_parameters)
-            self.train_env.envs[0].unwrapped.set_reference(self.reference)
-        self.references.append(
-            {
-                "update": self.reference_update,
-                "step": step,
-                "baseline_fitness": baseline,
-                "best_fitness": self.optimizer.best_fitness,
-                "accepted": bool(accepted),
-                "parameters": self.reference.parameter_vector.tolist(),
-            }
-        )
-
-    def _record_candidate(self, step, generation, index, fitness, parameters, transitions):
         self.candidates.append(
             {
                 "update": self.reference_update,
                 "step": step,
+                "phase": phase,
                 "generation": generation,
                 "candidate": index,
+                "start_seed": -1 if start_seed is None else start_seed,
                 "fitness": fitness,
-                "transitions": transitions,
+                "transitions": n,
                 **{f"v{k}": float(v) for k, v in enumerate(parameters)},
             }
         )
+        return fitness
+
+    def update_reference(self, step: int) -> None:
+        """Algorithm 1: baseline, N_EC_episode generations of N candidates, then the run's
+        selection rule decides whether the best replaces the reference; the training
+        environment then uses the accepted reference. Every decision and its margin goes to
+        ``references.json``."""
+        assert self.optimizer is not None and self.config.update is not None
+        settings = self.config.update
+        paired = settings.selection == "paired"
+        self.reference_update += 1
+        current = self.reference.parameter_vector
+        search_seed = self._start_seed(0, 0) if paired else None
+        baseline = self._evaluate(step, "baseline", -1, -1, current, search_seed)
+        self.optimizer.set_best(current, baseline)
+        population, fitness = None, None
+        for generation in range(self.config.schedule.ec_generations):
+            population = self.optimizer.ask()
+            fitness = np.array(
+                [
+                    self._evaluate(step, "search", generation, i, candidate, search_seed)
+                    for i, candidate in enumerate(population)
+                ]
+            )
+            self.optimizer.tell(fitness)
+        record: dict[str, Any] = {
+            "update": self.reference_update,
+            "step": step,
+            "selection": settings.selection,
+            "baseline_fitness": baseline,
+            "best_fitness": self.optimizer.best_fitness,
+        }
+        if paired:
+            chosen, gains = self._reevaluate(step, current, population, fitness)
+            accepted = bool(np.all(gains > 0))
+            record |= {"gains": gains.tolist(), "margin": float(gains.mean())}
+            record["margin_min"] = float(gains.min())
+        else:
+            chosen = self.optimizer.best_parameters
+            accepted = self.optimizer.best_fitness > baseline
+            record["margin"] = self.optimizer.best_fitness - baseline
+        if accepted:
+            self.reference = self.reference.with_parameters(chosen)
+            self.train_env.envs[0].unwrapped.set_reference(self.reference)
+        record |= {"accepted": accepted, "parameters": self.reference.parameter_vector.tolist()}
+        self.references.append(record)
+
+    def _reevaluate(self, step, current, population, fitness) -> tuple[np.ndarray, np.ndarray]:
+        """The ``paired`` rule's second look: the best distinct candidates of the last
+        generation and the current reference, each from the same fresh start states. Returns the
+        candidate with the best mean and its gains over the current reference, start by start."""
+        settings = self.config.update
+        order = np.argsort(-fitness, kind="stable")
+        shortlist: list[np.ndarray] = []
+        for i in order:
+            if not any(np.array_equal(population[i], c) for c in shortlist):
+                shortlist.append(population[i])
+            if len(shortlist) == settings.reevaluated_candidates:
+                break
+        seeds = [self._start_seed(1, r) for r in range(settings.reevaluation_starts)]
+        reference_returns = np.array(
+            [self._evaluate(step, "reevaluation", -1, -1, current, s) for s in seeds]
+        )
+        returns = np.array(
+            [
+                [self._evaluate(step, "reevaluation", -1, rank, c, s) for s in seeds]
+                for rank, c in enumerate(shortlist)
+            ]
+        )
+        best = int(np.argmax(returns.mean(axis=1)))
+        return shortlist[best], returns[best] - reference_returns
+
+    def _start_seed(self, purpose: int, index: int) -> int:
+        """A start-state seed drawn from (run seed, update, purpose, index): the search's shared
+        start (purpose 0) and the re-evaluation's fresh starts (purpose 1)."""
+        sequence = np.random.SeedSequence(
+            self.config.seed, spawn_key=(self.reference_update, purpose, index)
+        )
+        return int(sequence.generate_state(1)[0])
 
     # -- store --------------------------------------------------------------------------------
     def _write_tables(self) -> None:

@@ -16,11 +16,12 @@ takes the knee-backward branch (t2 ≤ 0) and the foot-below-the-hip branch (z' 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from evogait.robot import LegGeometry
+from evogait.robot import LegGeometry, RobotSpec
 
 MARKER_NAMES: tuple[str, ...] = ("p1", "p2", "p3", "p4", "p5", "p6")
 """The markers of Fig. 3 in the order of the genome (2 numbers each: Δx, Δz)."""
@@ -39,13 +40,14 @@ class TrajectoryParams:
     The step length is chosen for the desired speed: stance lasts 60 % of T = 0.4 s, i.e. 0.24 s,
     and moves the foot from +sl to −sl, 2·sl = 0.15 m: a nominal 0.625 m/s, which the PD lag of
     the Table 2 gains turns into 0.39 m/s of open-loop walking, near V_d = 0.5 m/s. The clearance
-    is 6 cm rather than the predecessor's 10: with the knee-backward leg, a higher swing brings the
-    knee of a swinging rear leg to the ground within a second (measured for ψ = 0.07-0.10 m).
+    is the stairs' riser, 0.15 m: the predecessor's ψ/h = 1.25 would ask 0.19 m, beyond the
+    0.184 m a GO1 foot can rise at the knee limit (``max_foot_lift_m``); open loop on flat
+    ground, ψ from 0.06 to 0.18 m all walk 10 s without a fall or a body contact.
     """
 
     step_length_m: float = 0.075
     """sl: half the stance stroke; the swing apexes reach ±1.5·sl."""
-    clearance_m: float = 0.06
+    clearance_m: float = 0.15
     """ψ: height of the swing apex above the nominal foot."""
     penetration_m: float = 0.01
     """δ: virtual ground penetration at mid-stance, so the PD loop presses the foot down."""
@@ -163,6 +165,21 @@ def nominal_foot_position(
 ) -> np.ndarray:
     """The foot centre (3,) in the abduction-axis frame at the standing pose: φ0's origin."""
     return leg_fk(np.asarray(standing_angles, dtype=float), geometry, side)
+
+
+def max_foot_lift_m(spec: RobotSpec) -> float:
+    """How far a foot can rise straight above its standing position, the body at standing
+    height: the hip-to-foot distance of the standing pose minus that with the knee at its limit
+    (GO1: 0.249 − 0.064 = 0.185 m)."""
+    g = spec.legs
+    _, hip, knee = spec.initial_motor_angles_rad
+    standing = -leg_fk(np.array([0.0, hip, knee]), g, 1)[2]
+    folded = math.sqrt(
+        g.thigh_length_m**2
+        + g.shank_length_m**2
+        + 2 * g.thigh_length_m * g.shank_length_m * math.cos(g.knee_min_rad)
+    )
+    return float(standing - folded)
 
 
 def _wrap(angle: np.ndarray) -> np.ndarray:

@@ -180,7 +180,7 @@ def test_evaluate_run_returns_the_trace_with_wsm_and_power(smoke_store):
     assert np.isfinite(trace["wsm_m"][0])  # the robot starts on four feet
     np.testing.assert_array_equal(trace["terrain_height_m"], 0.0)
     assert trace["foot_positions_hip_m"].shape == (n, 4, 3)
-    assert np.all(trace["foot_positions_hip_m"][:, :, 2] < -0.15)  # feet below the hips
+    assert np.all(trace["foot_positions_hip_m"][:, :, 2] < -0.05)  # feet below the hips
     com, base = trace["com_position_m"], trace["base_position_m"]
     assert np.all(np.linalg.norm(com - base, axis=1) < 0.08)  # the trunk is most of the mass
     pushed = evaluate_run(config, root, pushes=True, duration_s=1.2)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from evogait.cpg import GAIT_PERIOD_S
-from evogait.reference import NUM_MARKER_PARAMETERS, ReferenceGenerator
+from evogait.reference import NUM_MARKER_PARAMETERS, ReferenceConfig, ReferenceGenerator
 from evogait.robot import A1, GO1, GO1_JOINT_LIMITS_RAD
 from evogait.trajectory import initial_markers
 
@@ -49,7 +49,7 @@ def test_stance_schedule_is_a_trot():
 
 
 def test_advance_one_period_returns_to_start():
-    ref = ReferenceGenerator.for_robot(A1, startup_s=0.0)
+    ref = ReferenceGenerator.for_robot(A1, ReferenceConfig(startup_s=0.0))
     ref.reset()
     start = ref.joint_targets()
     assert start.shape == (12,)

@@ -32,15 +32,39 @@ def test_stairs_have_rise_h():
 
 
 def test_combined_unit_follows_l0_l1_l2_h():
+    """The start in the middle of l0, then N units of ascent (l1), descent (l1) and flat l2."""
     t = get_terrain("upslope_downstairs")
-    unit = L0_M + L1_M + L2_M + L1_M
+    unit = 2 * L1_M + L2_M
+    assert t.height_m(0.49 * L0_M) == 0.0
     for n in (0, 9):
-        x0 = n * unit
-        assert t.height_m(x0 + 0.5 * L0_M) == 0.0
-        assert t.height_m(x0 + L0_M + 0.5 * L1_M) == pytest.approx(STEP_RISE_M)  # mid-slope
-        assert t.height_m(x0 + L0_M + L1_M + 0.5 * L2_M) == pytest.approx(2 * STEP_RISE_M)
-        assert t.height_m(x0 + L0_M + L1_M + L2_M + 0.25) == pytest.approx(STEP_RISE_M)
-    assert t.height_m(10 * unit + 0.5) == 0.0  # after N = 10 units, the plane
+        x0 = 0.5 * L0_M + n * unit
+        assert t.height_m(x0 - 0.01) == 0.0
+        assert t.height_m(x0 + 0.5 * L1_M) == pytest.approx(STEP_RISE_M)  # mid-slope
+        assert t.height_m(x0 + L1_M - 1e-6) == pytest.approx(2 * STEP_RISE_M, abs=1e-5)  # crest
+        assert t.height_m(x0 + L1_M + 0.25 * L1_M) == pytest.approx(STEP_RISE_M)  # first tread
+        assert t.height_m(x0 + 2 * L1_M + 0.5 * L2_M) == 0.0
+    assert t.height_m(0.5 * L0_M + 10 * unit + 0.5) == 0.0  # after N = 10 units, the plane
+
+
+def test_the_first_descent_starts_where_fig7_puts_it():
+    """§4.6: the descent of stairs begins 2.4 s into the walk, about 1.2-1.6 m at 0.5-0.65 m/s."""
+    t = get_terrain("upslope_downstairs")
+    first_descent = next(f for f in t.features() if f.kind == "step_down")
+    assert 1.2 <= first_descent.x_start_m <= 1.6
+
+
+def test_features_list_every_riser_and_slope_in_order():
+    stairs = get_terrain("up_downstairs").features()
+    assert [f.kind for f in stairs[:5]] == ["step_up"] * 2 + ["step_down"] * 2 + ["step_up"]
+    assert [f.x_start_m for f in stairs[:4]] == pytest.approx([0.5, 1.0, 1.5, 2.0])
+    slopes = get_terrain("up_downslope").features()
+    assert [(f.kind, f.x_start_m, f.x_end_m) for f in slopes[:2]] == [
+        ("slope_up", 0.5, 1.5),
+        ("slope_down", 1.5, 2.5),
+    ]
+    assert len(slopes) == 2 * 10
+    assert get_terrain("flat").features() == ()
+    assert [f.kind for f in get_terrain("stairs_down").features()] == ["step_down"] * 10
 
 
 @pytest.mark.parametrize("name", CATALOGUE)

@@ -31,11 +31,13 @@ def test_every_group_trains_under_smoke(tmp_path, group):
     if GROUPS[group].reference_update is None:
         assert references == [] and summary["ec_transitions"] == 0
     else:
-        # §4.3: first update at first_update_step, then every update_every_steps
         assert [r["step"] for r in references] == UpdatePlan(config).update_steps() == [100, 200]
         candidates = folder.candidates()
-        per_update = 1 + PROFILES["smoke"].ec_generations * PROFILES["smoke"].ec_candidates
-        assert len(candidates) == 2 * per_update
+        u = config.update
+        searched = PROFILES["smoke"].ec_generations * PROFILES["smoke"].ec_candidates
+        reevaluated = (u.reevaluated_candidates + 1) * u.reevaluation_starts
+        assert len(candidates) == 2 * (1 + searched + reevaluated)
+        assert (candidates["phase"] == "reevaluation").sum() == 2 * reevaluated
         assert candidates["transitions"].sum() == summary["ec_transitions"]
         total = summary["training_steps"] + summary["ec_transitions"]
         assert summary["replay_buffer_size"] == total
