@@ -123,7 +123,61 @@ def test_falling_over_terminates_with_a_reason(make_quadruped):
         _, _, term, _, info = env.step(np.zeros(12))
         if term:
             break
-    assert term and info["termination_reason"] in ("body_contact", "fall", "tilt")
+    assert term and info["termination_reason"] in ("fall", "tilt")
+
+
+class _Kneel(StandingReference):
+    """Folds the rear legs only: the rear knees and thighs go down, the front legs stand."""
+
+    def joint_targets(self):
+        return np.array([0.0, 0.9, -1.8] * 2 + [0.0, 1.6, -2.8] * 2)
+
+
+def test_a_body_contact_is_counted_and_does_not_end_the_episode(make_quadruped):
+    """§5: early in training the robot "is mainly in a fall or self-collision state", so such
+    states last: a non-foot link on the ground costs R_u every step and the episode goes on."""
+    env = make_quadruped(reference=_Kneel(GO1))
+    env.reset(seed=0)
+    counts = []
+    for _ in range(100):
+        _, _, term, trunc, info = env.step(np.zeros(12))
+        assert not (term or trunc), info["termination_reason"]
+        counts.append(-info["reward_terms"]["unexpected_contact"] / 0.1)
+    assert min(counts[-20:]) >= 2  # both rear legs touch the ground with more than the feet
+    assert info["base_position_m"][2] > 0.12
+
+
+class _Scissor(StandingReference):
+    """Swings each front leg inwards (abduction) until the two front legs touch each other."""
+
+    def joint_targets(self):
+        pose = np.array([0.0, 0.9, -1.8] * 4)
+        pose[0], pose[3] = 0.8, -0.8  # FR abducts left, FL abducts right
+        return pose
+
+
+def test_self_collision_is_on_and_counted_as_unexpected(make_quadruped):
+    env = make_quadruped(reference=_Scissor(GO1))
+    env.reset(seed=0)
+    body = env._body
+    touched = False
+    for _ in range(50):
+        _, _, term, _, info = env.step(np.zeros(12))
+        self_contacts = env._client.getContactPoints(bodyA=body, bodyB=body)
+        if self_contacts:
+            touched = True
+            assert info["reward_terms"]["unexpected_contact"] <= -0.1 * 2  # both links count
+            break
+    assert touched, "the front legs never touched each other"
+
+
+def test_links_that_overlap_in_the_standing_pose_are_not_self_collisions(make_quadruped):
+    """The A1's shoulder covers its thigh by construction: standing still is no collision."""
+    env = make_quadruped(robot="a1")
+    env.reset(seed=0)
+    for _ in range(50):
+        _, _, _, _, info = env.step(np.zeros(12))
+    assert info["reward_terms"]["unexpected_contact"] == 0.0
 
 
 class _Recorder(StandingReference):

@@ -13,6 +13,7 @@ from PIL import Image
 from evogait import evaluation
 from evogait.evaluation import (
     average_forward_speed,
+    features_passed,
     evaluate_run,
     foot_positions_in_hip_frames,
     power_w,
@@ -24,6 +25,7 @@ from evogait.evaluation import (
 from evogait.experiments import make_run_config
 from evogait.robot import GO1
 from evogait.store import CorruptRunError, RunFolder
+from evogait.terrain import get_terrain
 from evogait.training import train
 
 # legs FR, FL, RR, RL: a 0.4 m × 0.2 m rectangle centred on the origin
@@ -139,6 +141,29 @@ def test_speed_and_walking_measures_of_a_known_motion():
     measures = walking_measures(trace)
     assert measures["fell"] is True and math.isnan(measures["mean_wsm_m"])
     json.dumps(measures)  # plain Python numbers
+
+
+def test_features_passed_count_what_the_whole_body_got_past():
+    terrain = get_terrain("up_downstairs")  # risers up at 0.5, 1.0 m, down at 1.5, 2.0 m
+    trace = synthetic_trace(speed_m_s=0.7, steps=100)  # base from 0.5 to 1.9 m, feet ±0.2 m
+    passed = features_passed(terrain, trace)  # rearmost foot at 1.7 m
+    assert passed == {
+        "steps_climbed": 2,
+        "steps_descended": 1,
+        "slopes_climbed": 0,
+        "slopes_descended": 0,
+    }
+    trace["foot_positions_m"][-1, 2, 0] = 0.9  # a rear foot left behind on the first tread
+    assert features_passed(terrain, trace)["steps_climbed"] == 1
+    slopes = features_passed(get_terrain("up_downslope"), synthetic_trace(speed_m_s=1.5))
+    assert slopes == {  # rearmost foot at 3.3 m: past the first ridge, short of the second
+        "steps_climbed": 0,
+        "steps_descended": 0,
+        "slopes_climbed": 1,
+        "slopes_descended": 1,
+    }
+    measures = walking_measures(synthetic_trace(), terrain)
+    assert measures["steps_climbed"] == 2 and measures["termination_reason"] == "timeout"
 
 
 def test_feet_in_hip_frames_undo_the_base_pose():

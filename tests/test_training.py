@@ -157,3 +157,45 @@ def test_run_id_depends_on_the_resolved_config():
     assert a.run_id == make_run_config(2, "flat", 0, "smoke").run_id
     assert a.run_id != make_run_config(2, "flat", 0, "smoke", desired_speed_m_s=1.5).run_id
     assert np.all([c.isalnum() or c in "-_." for c in a.run_id])
+
+
+def test_common_random_numbers_give_identical_fitness(tmp_path):
+    """``paired``: the same start seed gives the same fitness, another seed another start."""
+    trainer = _trainer_before_first_update(tmp_path)
+    v = trainer.reference.parameter_vector
+    first, n = trainer.evaluate_candidate(v, start_seed=7)
+    again, m = trainer.evaluate_candidate(v, start_seed=7)
+    other, _ = trainer.evaluate_candidate(v, start_seed=8)
+    assert (first, n) == (again, m)
+    assert other != first
+    trainer.close()
+
+
+def test_paired_updates_log_their_decision_and_margin(tmp_path):
+    config = make_run_config(2, "flat", 0, "smoke")
+    folder = train(config, root=tmp_path, progress=False)
+    candidates = folder.candidates()
+    for record in folder.references():
+        assert record["selection"] == "paired"
+        gains = np.array(record["gains"])
+        assert len(gains) == config.update.reevaluation_starts
+        assert record["accepted"] == bool(np.all(gains > 0))
+        assert record["margin"] == pytest.approx(gains.mean())
+        rows = candidates[(candidates["update"] == record["update"])]
+        # the baseline and every searched candidate of an update share one start state
+        shared = rows[rows["phase"] != "reevaluation"]["start_seed"]
+        assert shared.nunique() == 1
+        fresh = rows[rows["phase"] == "reevaluation"]["start_seed"]
+        assert fresh.nunique() == config.update.reevaluation_starts
+        assert not set(fresh) & set(shared)
+
+
+def test_the_paper_rule_accepts_the_best_that_beats_one_baseline(tmp_path):
+    config = make_run_config(2, "flat", 0, "smoke", selection="paper")
+    folder = train(config, root=tmp_path, progress=False)
+    candidates = folder.candidates()
+    assert set(candidates["phase"]) == {"baseline", "search"}
+    assert (candidates["start_seed"] == -1).all()
+    for record in folder.references():
+        assert record["accepted"] == (record["best_fitness"] > record["baseline_fitness"])
+        assert record["margin"] == pytest.approx(record["best_fitness"] - record["baseline_fitness"])
