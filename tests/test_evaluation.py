@@ -13,8 +13,8 @@ from PIL import Image
 from evogait import evaluation
 from evogait.evaluation import (
     average_forward_speed,
-    features_passed,
     evaluate_run,
+    features_passed,
     foot_positions_in_hip_frames,
     power_w,
     record_video,

@@ -198,4 +198,6 @@ def test_the_paper_rule_accepts_the_best_that_beats_one_baseline(tmp_path):
     assert (candidates["start_seed"] == -1).all()
     for record in folder.references():
         assert record["accepted"] == (record["best_fitness"] > record["baseline_fitness"])
-        assert record["margin"] == pytest.approx(record["best_fitness"] - record["baseline_fitness"])
+        assert record["margin"] == pytest.approx(
+            record["best_fitness"] - record["baseline_fitness"]
+        )
