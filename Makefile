@@ -23,13 +23,14 @@ $(STAMP): environment.lock pyproject.toml
 
 setup: $(STAMP) ## create .venv from environment.lock
 
-test: $(STAMP) ## what CI runs: unit tests, every notebook under nbval, a smoke reproduce (temporary store)
+test: $(STAMP) ## what CI runs: fast unit tests, every notebook under nbval, a smoke reproduce and checks of its store
 	$(PY) -m pytest -m "not slow" -q
 	@store=$$(mktemp -d) && trap 'rm -rf "$$store"' EXIT && \
 	  echo "notebooks under nbval, store $$store" && \
 	  EVOGAIT_RESULTS=$$store $(PY) -m pytest --nbval-lax -q -p no:cacheprovider notebooks/ && \
 	  echo "make reproduce PROFILE=smoke into $$store/smoke" && \
-	  $(PY) -m evogait reproduce --profile smoke --results "$$store/smoke"
+	  $(PY) -m evogait reproduce --profile smoke --results "$$store/smoke" && \
+	  EVOGAIT_SMOKE_STORE=$$store/smoke $(PY) -m pytest -q -p no:cacheprovider tests/test_smoke_store.py
 
 test-all: $(STAMP) ## every test, the slow ones included
 	$(PY) -m pytest -q

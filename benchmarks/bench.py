@@ -18,12 +18,10 @@ from dataclasses import replace
 
 import gymnasium as gym
 import numpy as np
-import pybullet
 import torch
-from pybullet_utils.bullet_client import BulletClient
 from stable_baselines3.common.vec_env import DummyVecEnv
 
-from evogait.env import EnvConfig, QuadrupedEnv
+from evogait.env import EnvConfig, QuadrupedEnv, connect_direct
 from evogait.experiments import PROFILES, make_run_config
 from evogait.robot import get_robot
 from evogait.store import RunFolder
@@ -36,7 +34,7 @@ ROUNDS = 5
 def bare_loop_steps_per_s(config: EnvConfig, steps: int) -> float:
     """The same robot, substeps and PD law in plain PyBullet calls."""
     spec = get_robot(config.robot)
-    c = BulletClient(connection_mode=pybullet.DIRECT)
+    c = connect_direct()
     c.setGravity(0, 0, -9.81)
     c.setPhysicsEngineParameter(fixedTimeStep=config.substep_s)
     c.createMultiBody(0, c.createCollisionShape(c.GEOM_PLANE))

@@ -1,4 +1,4 @@
-"""Command line: ``python -m evogait train|runs|evaluate`` (see ``--help`` of each)."""
+"""Command line: ``python -m evogait train|runs|evaluate|reproduce`` (see ``--help`` of each)."""
 
 from __future__ import annotations
 
@@ -6,25 +6,59 @@ import argparse
 import json
 import sys
 
-from .experiments import ALGORITHMS, GROUPS, PROFILES, SELECTION_RULES
+from .experiments import (
+    ALGORITHMS,
+    GROUPS,
+    MAX_DESIRED_SPEED_M_S,
+    MAX_SEED,
+    PROFILES,
+    SELECTION_RULES,
+)
+from .terrain import CATALOGUE
 
 
-def _add_run_arguments(p: argparse.ArgumentParser) -> None:
+def _bounded(kind, low, high, what):
+    """An argparse type: ``kind`` within [low, high] (``low`` excluded for floats)."""
+
+    def parse(text: str):
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not {what}") from None
+        inside = low <= value <= high if kind is int else low < value <= high
+        if not inside:
+            raise argparse.ArgumentTypeError(f"{text} is not {what}")
+        return value
+
+    return parse
+
+
+SEED = _bounded(int, 0, MAX_SEED, f"an integer in [0, {MAX_SEED}]")
+SPEED = _bounded(float, 0.0, MAX_DESIRED_SPEED_M_S, f"a speed in (0, {MAX_DESIRED_SPEED_M_S}] m/s")
+EPISODES = _bounded(int, 1, 10_000, "an integer in [1, 10000]")
+DURATION = _bounded(float, 0.0, 3600.0, "a duration in (0, 3600] s")
+
+
+def _add_run_arguments(p: argparse.ArgumentParser, pushes_help: str) -> None:
+    p.add_argument("--group", type=int, required=True, choices=sorted(GROUPS), help="Table 3 group")
     p.add_argument(
-        "--group", type=int, required=True, help=f"Table 3 group, one of {sorted(GROUPS)}"
+        "--terrain",
+        default="flat",
+        help=f"one of {', '.join(CATALOGUE)}, or slope_<degrees> for any angle in (0, 45)",
     )
-    p.add_argument("--terrain", default="flat", help="terrain name (see evogait.terrain.CATALOGUE)")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--profile", default="smoke", help=f"one of {sorted(PROFILES)}")
-    p.add_argument("--algorithm", default="sac", help=f"one of {list(ALGORITHMS)}")
-    p.add_argument("--desired-speed", type=float, default=0.5, help="V_d [m/s]")
-    p.add_argument("--pushes", action="store_true", help="train with §4.6's external pushes")
+    p.add_argument("--seed", type=SEED, default=0, help="random seed of the run")
+    p.add_argument(
+        "--profile", default="smoke", choices=sorted(PROFILES), help="protocol size (README)"
+    )
+    p.add_argument("--algorithm", default="sac", choices=ALGORITHMS, help="RL algorithm")
+    p.add_argument("--desired-speed", type=SPEED, default=0.5, help="V_d [m/s]")
+    p.add_argument("--pushes", action="store_true", help=pushes_help)
     p.add_argument(
         "--selection",
         default="paired",
         choices=SELECTION_RULES,
-        help="how a reference update accepts a candidate (default: paired re-evaluation; "
-        "paper: the rule as printed)",
+        help="how a reference update accepts a candidate (paired: re-evaluation from shared "
+        "starts; paper: the rule as printed)",
     )
     p.add_argument("--results", default=None, help="results store root (default: results/)")
 
@@ -44,25 +78,55 @@ def _config(args: argparse.Namespace):
     )
 
 
+class _HelpWithDefaults(argparse.ArgumentDefaultsHelpFormatter):
+    """Shows an argument's default unless it has none or its help already says it."""
+
+    def _get_help_string(self, action):
+        silent = action.default is None or action.default is False
+        if silent or action.default == argparse.SUPPRESS or "default" in (action.help or ""):
+            return action.help
+        return super()._get_help_string(action)
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m evogait", description=__doc__)
-    sub = parser.add_subparsers(dest="command", required=True)
-    p_train = sub.add_parser("train", help="train one run into the store (resumes, skips done)")
-    _add_run_arguments(p_train)
-    p_runs = sub.add_parser("runs", help="list the runs in the store")
-    p_runs.add_argument("--results", default=None)
-    p_eval = sub.add_parser(
-        "evaluate", help="deterministic walking test of a stored run, recorded in tables/"
+    formatter = _HelpWithDefaults
+    parser = argparse.ArgumentParser(
+        prog="python -m evogait", description=__doc__, formatter_class=formatter
     )
-    _add_run_arguments(p_eval)
-    p_eval.add_argument("--episodes", type=int, default=10)
-    p_eval.add_argument("--duration", type=float, default=20.0, help="seconds per episode")
-    p_repro = sub.add_parser("reproduce", help="train the study's grid, render every notebook")
-    p_repro.add_argument("--profile", default="smoke", help=f"one of {sorted(PROFILES)}")
-    p_repro.add_argument("--seeds", type=int, nargs="+", default=[0])
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    p_train = sub.add_parser(
+        "train",
+        help="train one run into the store (resumes a partial one, skips a complete one)",
+        formatter_class=formatter,
+    )
+    _add_run_arguments(p_train, "train with §4.6's external pushes")
+    p_runs = sub.add_parser("runs", help="list the runs in the store", formatter_class=formatter)
+    p_runs.add_argument("--results", default=None, help="results store root (default: results/)")
+    p_eval = sub.add_parser(
+        "evaluate",
+        help="deterministic walking test of a stored run (read-only unless --record)",
+        formatter_class=formatter,
+    )
+    _add_run_arguments(p_eval, "the run trained with §4.6's pushes (it is tested under them)")
+    p_eval.add_argument("--episodes", type=EPISODES, default=10, help="episodes of the test")
+    p_eval.add_argument("--duration", type=DURATION, default=20.0, help="seconds per episode")
+    p_eval.add_argument(
+        "--record",
+        action="store_true",
+        help="write the result into tables/walking_test_<profile>.json of the store",
+    )
+    p_repro = sub.add_parser(
+        "reproduce",
+        help="train what the study's grid lacks, then render every notebook",
+        formatter_class=formatter,
+    )
+    p_repro.add_argument(
+        "--profile", default="smoke", choices=sorted(PROFILES), help="protocol size (README)"
+    )
+    p_repro.add_argument("--seeds", type=SEED, nargs="+", default=[0], help="seeds of the grid")
     p_repro.add_argument("--only", nargs="*", default=[], help="run-id substrings to select")
     p_repro.add_argument("--no-analysis", action="store_true", help="train only")
-    p_repro.add_argument("--results", default=None)
+    p_repro.add_argument("--results", default=None, help="results store root (default: results/)")
     args = parser.parse_args(argv)
 
     try:
@@ -85,10 +149,11 @@ def main(argv: list[str] | None = None) -> int:
             from .store import results_root
 
             result = walking_test(_config(args), args.results, args.episodes, args.duration)
-            table = results_root(args.results) / "tables" / f"walking_test_{args.profile}.json"
-            record_numbers(table, {result["run_id"]: result})
             print(json.dumps(result, indent=2))
-            print(f"recorded in {table}")
+            if args.record:
+                table = results_root(args.results) / "tables" / f"walking_test_{args.profile}.json"
+                record_numbers(table, {result["run_id"]: result})
+                print(f"recorded in {table}")
     except (ValueError, RuntimeError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

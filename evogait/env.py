@@ -9,7 +9,11 @@ interface (a fixed standing pose by default), so the reference generator plugs i
 
 from __future__ import annotations
 
+import ctypes
 import math
+import os
+import sys
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
 from typing import Any, Protocol
 
@@ -25,6 +29,29 @@ from .terrain import Terrain, get_terrain
 GRAVITY_M_S2 = 9.81
 OBSERVATION_DIMS = (37, 49)
 """Partial (37-D) and full (49-D) observation of §4.2."""
+
+
+@contextmanager
+def _native_stdout_silenced():
+    """Send what C code writes to the process's standard output to /dev/null meanwhile
+    (PyBullet prints ``argv[0]=`` on every connection)."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    sink = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(sink, 1)
+        yield
+    finally:
+        ctypes.CDLL(None).fflush(None)  # what C buffered goes to /dev/null too
+        os.dup2(saved, 1)
+        os.close(saved)
+        os.close(sink)
+
+
+def connect_direct() -> BulletClient:
+    """A PyBullet client without a GUI, connected without PyBullet's stray output."""
+    with _native_stdout_silenced():
+        return BulletClient(connection_mode=pybullet.DIRECT)
 
 
 class ReferenceGait(Protocol):
@@ -190,7 +217,7 @@ class QuadrupedEnv(gym.Env):
         self.terrain: Terrain = get_terrain(self.config.terrain)
         self.reference: ReferenceGait = reference or StandingReference(self.robot)
         self._urdf = str(self.robot.urdf_path())
-        self._client = BulletClient(connection_mode=pybullet.DIRECT)
+        self._client = connect_direct()
         self._kp = self.robot.kp_per_joint
         self._kd = self.robot.kd_per_joint
         self.action_space = gym.spaces.Box(-1.0, 1.0, (NUM_JOINTS,), dtype=np.float32)

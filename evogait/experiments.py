@@ -204,6 +204,12 @@ class UpdateSettings:
                 raise ValueError(f"{name} must be at least 1, got {getattr(self, name)}")
 
 
+MAX_SEED = 2**32 - 1
+"""Largest seed numpy and stable-baselines3 accept."""
+MAX_DESIRED_SPEED_M_S = 5.0
+"""Largest V_d a run accepts (the paper's fastest is 2.5 m/s)."""
+
+
 ASSESSMENT_MARGIN_M = 0.4
 """Distance beyond a terrain feature that the whole body needs to have crossed it (about the
 body's length, 0.38 m)."""
@@ -272,9 +278,9 @@ class RunConfig:
     """V_d of the reward."""
     pushes: bool = False
     """§4.6's external pushes during training."""
-    schedule: Profile | None = None
+    schedule: Profile = None  # type: ignore[assignment]  # resolved in __post_init__
     sac: SacSettings = field(default_factory=SacSettings)
-    env: EnvConfig | None = None
+    env: EnvConfig = None  # type: ignore[assignment]  # resolved in __post_init__
     reference: ReferenceConfig = field(default_factory=ReferenceConfig)
     update: UpdateSettings | None = None
     """How the reference is updated; None for the groups with a fixed reference."""
@@ -288,11 +294,17 @@ class RunConfig:
             raise ValueError(f"unknown algorithm {self.algorithm!r}; choose one of {ALGORITHMS}")
         if self.profile not in PROFILES:
             raise ValueError(f"unknown profile {self.profile!r}; choose one of {sorted(PROFILES)}")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not 0 <= self.seed:
-            raise ValueError(f"seed must be a non-negative integer, got {self.seed!r}")
-        if not (math.isfinite(self.desired_speed_m_s) and 0 < self.desired_speed_m_s <= 5):
+        if (
+            isinstance(self.seed, bool)
+            or not isinstance(self.seed, int)
+            or not 0 <= self.seed <= MAX_SEED
+        ):
+            raise ValueError(f"seed must be an integer in [0, {MAX_SEED}], got {self.seed!r}")
+        speed = self.desired_speed_m_s
+        if not (math.isfinite(speed) and 0 < speed <= MAX_DESIRED_SPEED_M_S):
             raise ValueError(
-                f"desired_speed_m_s must be a number in (0, 5] m/s, got {self.desired_speed_m_s!r}"
+                f"desired_speed_m_s must be a number in (0, {MAX_DESIRED_SPEED_M_S}] m/s, "
+                f"got {speed!r}"
             )
         schedule = PROFILES[self.profile]
         if self.schedule is None:

@@ -5,11 +5,16 @@ its parameters in a papermill process of its own (execution timeout, output logg
 ``results/logs/``); a complete run is skipped, an interrupted one resumes from its checkpoint.
 A run complete in the store but without its rendered notebook (trained from the command line) is
 only rendered. The analysis notebooks then render from the store alone into
-``results/notebooks/``.
+``results/notebooks/``; one whose inputs (its source and parameters, the library's code, the
+store's complete runs, the notebooks before it) have not changed since it was last rendered is
+not rendered again.
 """
 
 from __future__ import annotations
 
+import hashlib
+import json
+import os
 import subprocess
 import sys
 import time
@@ -17,7 +22,7 @@ from collections.abc import Iterable
 from pathlib import Path
 
 from .experiments import PROFILES, RunConfig, study_grid
-from .store import REPO_ROOT, RunFolder, results_root
+from .store import REPO_ROOT, RunFolder, read_json, results_root, write_json
 
 NOTEBOOKS = REPO_ROOT / "notebooks"
 TRAINING_NOTEBOOK = "01_train.ipynb"
@@ -49,7 +54,7 @@ def run_parameters(config: RunConfig, root: Path) -> dict:
         "pushes": config.pushes,
         "selection": "paired" if config.update is None else config.update.selection,
         "run_id": config.run_id,
-        "results": str(root),
+        "results": _seen_from_notebooks(root),
     }
 
 
@@ -61,8 +66,8 @@ def execute_notebook(name: str, output: Path, parameters: dict, timeout_s: int, 
         sys.executable,
         "-m",
         "papermill",
-        str(NOTEBOOKS / name),
-        str(output),
+        _in_repo(NOTEBOOKS / name),
+        _in_repo(output),
         "--cwd",
         str(NOTEBOOKS),
         "--kernel",
@@ -75,9 +80,23 @@ def execute_notebook(name: str, output: Path, parameters: dict, timeout_s: int, 
     for key, value in parameters.items():
         command += ["-p", key, str(value)] if not isinstance(value, str) else ["-r", key, value]
     with open(log, "w") as f:
-        done = subprocess.run(command, stdout=f, stderr=subprocess.STDOUT)
+        done = subprocess.run(command, stdout=f, stderr=subprocess.STDOUT, cwd=REPO_ROOT)
     if done.returncode != 0:
         raise RuntimeError(f"notebook {name} failed (exit {done.returncode}); see {log}")
+
+
+def _in_repo(path: Path) -> str:
+    """``path`` relative to the repository when it lies inside it (papermill runs there), so
+    that rendered notebooks name no machine's absolute paths; else absolute."""
+    path = Path(path).resolve()
+    return str(path.relative_to(REPO_ROOT)) if path.is_relative_to(REPO_ROOT) else str(path)
+
+
+def _seen_from_notebooks(path: Path) -> str:
+    """``path`` as the notebooks' kernels (working directory ``notebooks/``) should see it:
+    relative inside the repository, absolute outside it."""
+    path = Path(path).resolve()
+    return os.path.relpath(path, NOTEBOOKS) if path.is_relative_to(REPO_ROOT) else str(path)
 
 
 def _select(grid: list[RunConfig], only: Iterable[str]) -> list[RunConfig]:
@@ -135,19 +154,49 @@ def reproduce(
         "profile": profile,
         "seeds": ",".join(map(str, seeds)),
         "seed": seeds[0],
-        "results": str(root),
+        "results": _seen_from_notebooks(root),
     }
+    record = root / "notebooks" / f"rendered_inputs_{profile}.json"
+    rendered_from = read_json(record) if record.exists() else {}
+    chain = _store_fingerprint(root)
     for name in ANALYSIS_NOTEBOOKS:
-        print(f"rendering {name}", flush=True)
         stem = Path(name).stem
+        output = root / "notebooks" / f"{stem}_{profile}.ipynb"
+        parameters = _accepted(name, common)
+        chain = _fingerprint(chain, (NOTEBOOKS / name).read_bytes(), json.dumps(parameters))
+        if output.exists() and rendered_from.get(name) == chain:
+            print(f"{name}: its inputs are unchanged, not re-rendered", flush=True)
+            continue
+        print(f"rendering {name}", flush=True)
         execute_notebook(
-            name,
-            root / "notebooks" / f"{stem}_{profile}.ipynb",
-            _accepted(name, common),
-            ANALYSIS_TIMEOUT_S,
-            root / "logs" / f"{stem}_{profile}.log",
+            name, output, parameters, ANALYSIS_TIMEOUT_S, root / "logs" / f"{stem}_{profile}.log"
         )
+        rendered_from[name] = chain
+        write_json(record, rendered_from)
     print(f"done in {time.perf_counter() - started:.0f} s; results in {root}", flush=True)
+
+
+def _fingerprint(*parts: str | bytes) -> str:
+    digest = hashlib.sha256()
+    for part in parts:
+        digest.update(part.encode() if isinstance(part, str) else part)
+        digest.update(b"\0")
+    return digest.hexdigest()
+
+
+def _store_fingerprint(root: Path) -> str:
+    """What the analysis notebooks read besides themselves: the library's code and every
+    complete run of the store (its id and summary). A notebook's fingerprint chains this with
+    its own source and parameters and with the notebooks rendered before it, whose outputs the
+    later ones may read."""
+    code = [p.read_bytes() for p in sorted((REPO_ROOT / "evogait").glob("*.py"))]
+    runs = root / "runs"
+    summaries = [
+        (folder.name, (folder / RunFolder.SUMMARY).read_bytes())
+        for folder in (sorted(runs.iterdir()) if runs.exists() else [])
+        if (folder / RunFolder.SUMMARY).exists()
+    ]
+    return _fingerprint(*code, *(part for run in summaries for part in run))
 
 
 def _accepted(name: str, parameters: dict) -> dict:

@@ -238,7 +238,8 @@ class RunFolder:
 
 
 def list_runs(root: str | Path | None = None) -> pd.DataFrame:
-    """One row per run folder: id, group, terrain, algorithm, seed, profile, status, wall time."""
+    """One row per run folder: id, group, terrain, algorithm, V_d, pushes, seed, profile,
+    status (complete, resumable, started, failed with its error, or corrupt), wall time."""
     rows = []
     runs = results_root(root) / "runs"
     for folder in sorted(runs.iterdir()) if runs.exists() else []:
@@ -248,12 +249,17 @@ def list_runs(root: str | Path | None = None) -> pd.DataFrame:
         row: dict[str, Any] = {"run_id": folder.name}
         try:
             cfg, prov = run.config(), run.provenance()
-            row.update({k: cfg[k] for k in ("group", "terrain", "algorithm", "seed", "profile")})
+            row.update({k: cfg[k] for k in ("group", "terrain", "algorithm")})
+            row["V_d"] = cfg["env"]["desired_speed_m_s"]
+            row["pushes"] = cfg["env"]["pushes"]
+            row.update({k: cfg[k] for k in ("seed", "profile")})
             status = (
                 "complete"
                 if run.complete
                 else ("resumable" if run.latest_checkpoint() else "started")
             )
+            if not run.complete and prov.get("status") == "failed":
+                status = f"failed ({status}): {prov.get('error')}"
             row.update(status=status, wall_time_s=prov.get("wall_time_s"))
             row["steps"] = prov.get("steps_done")
         except (CorruptRunError, KeyError) as e:

@@ -544,9 +544,15 @@ def train(config: RunConfig, root=None, progress: bool = True) -> RunFolder:
     else:
         folder.create(config.to_dict(), config.profile, config.seed)
     trainer = Trainer(config, folder, progress)
-    trainer.restore()
-    trainer.run()
-    trainer.close()
+    try:
+        trainer.restore()
+        folder.update_provenance(status="running", error=None)
+        trainer.run()
+    except Exception as e:
+        folder.update_provenance(status="failed", error=f"{type(e).__name__}: {e}")
+        raise
+    finally:
+        trainer.close()
     return folder
 
 

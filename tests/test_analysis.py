@@ -8,6 +8,7 @@ import pytest
 
 from evogait import analysis
 from evogait.experiments import FIG5_TERRAINS, make_run_config
+from evogait.store import RunFolder
 from evogait.training import train
 
 
@@ -43,9 +44,13 @@ def test_claims_from_smoke_runs_are_labelled_not_a_result(tmp_path):
     table = analysis.claims_table("smoke", [0], tmp_path)
     row = table[table["where"] == "§4.3"].iloc[0]
     assert row["ours"] is not None and row["verdict"] == "smoke profile: not a result"
+    episodes = RunFolder(tmp_path, make_run_config(2, "flat", 0, "smoke").run_id).episodes()
+    late = episodes[(episodes["end_step"] > 0.8 * 300) & (episodes["termination_reason"] != "cut")]
+    expected = late["return"].mean()  # interpretation 38, computed here from the episodes
     assert analysis.final_reward(make_run_config(2, "flat", 0, "smoke"), tmp_path) == pytest.approx(
-        float(row["ours"].split("(")[1].split(" vs")[0]), abs=0.05
+        expected
     )
+    assert f"{expected:.1f}" in row["ours"]
     assert analysis.final_reward(make_run_config(0, "flat", 0, "smoke"), tmp_path) is None
 
 

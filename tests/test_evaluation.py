@@ -3,14 +3,14 @@ walking notebooks against a store of smoke runs."""
 
 import json
 import math
-from pathlib import Path
+import re
 
-import nbformat
 import numpy as np
 import pytest
 from PIL import Image
 
 from evogait import evaluation
+from evogait.__main__ import main
 from evogait.evaluation import (
     average_forward_speed,
     evaluate_run,
@@ -219,7 +219,8 @@ def test_walking_test_meets_the_same_pushes_for_every_policy(smoke_store):
     pushed = walking_test(config, root, episodes=2, duration_s=1.6, pushes=True)
     assert (calm["pushes"], pushed["pushes"]) == (False, True)
     assert calm["episodes"] == len(calm["speeds_m_s"]) == 2
-    assert 0 <= pushed["falls"] <= 2
+    reasons = [e["termination_reason"] for e in pushed["per_episode"]]
+    assert pushed["falls"] == sum(r != "timeout" for r in reasons)
     assert calm["mean_power_w"] > 0 and calm["mean_wsm_m"] >= 0
     again = walking_test(config, root, episodes=2, duration_s=1.6, pushes=True)
     assert again == pushed  # deterministic policy, seeded pushes and start poses
@@ -251,68 +252,6 @@ def test_missing_and_incomplete_runs_are_clear_errors(tmp_path):
     assert not (tmp_path / "x.gif").exists()
 
 
-# -- the walking notebooks -----------------------------------------------------------------------
-NOTEBOOK_DIR = Path(__file__).resolve().parents[1] / "notebooks"
-
-
-@pytest.mark.notebooks
-def test_walking_notebooks_render_from_a_store_of_smoke_runs(tmp_path):
-    papermill = pytest.importorskip("papermill")
-    runs = [make_run_config(2, "flat", 0, "smoke", desired_speed_m_s=v) for v in (0.5, 1.5, 2.5)]
-    runs += [
-        make_run_config(2, "flat", 0, "smoke", pushes=True),
-        make_run_config(2, "upslope_downstairs", 0, "smoke"),
-    ]
-    for config in runs:
-        train(config, root=tmp_path, progress=False)
-    parameters = {"results": str(tmp_path), "duration_s": 2.0}
-    for name, extra in (
-        ("06_walking_performance.ipynb", {}),
-        ("08_terrain_power_wsm.ipynb", {"video_duration_s": 0.4}),
-    ):
-        output = tmp_path / "rendered" / name
-        output.parent.mkdir(exist_ok=True)
-        papermill.execute_notebook(
-            str(NOTEBOOK_DIR / name),
-            str(output),
-            parameters={**parameters, **extra},
-            kernel_name="python3",
-            cwd=str(NOTEBOOK_DIR),
-            execution_timeout=600,
-            progress_bar=False,
-        )
-        ran = nbformat.read(output, as_version=4)
-        outputs = [o for c in ran.cells if c.cell_type == "code" for o in c.outputs]
-        assert not any(o.output_type == "error" for o in outputs)
-        text = "".join(o.get("text", "") for o in outputs)
-        assert "smoke profile: not a result" in text
-
-    # both notebooks record into the table that the claims notebook reads
-    walking = json.loads((tmp_path / "tables" / "walking_smoke.json").read_text())
-    assert walking["walking_not_yet_run"] == []
-    assert set(walking["speed_tracking"]) == {"0.5", "1.5", "2.5"}
-    assert all(v > 0 for v in walking["speed_tracking"].values())
-    assert set(walking["mean_power_w"]) == {"0.5", "1.5", "2.5", "pushes", "upslope_downstairs"}
-    assert set(walking["mean_wsm_m"]) == set(walking["mean_power_w"])
-    assert [r["paper"] for r in walking["speed_tracking_table"]] == [0.59, 1.64, 2.49]
-    assert set(walking["push_test"]) == {"0.5", "pushes"}
-    assert all(r["pushes"] and r["episodes"] == 10 for r in walking["push_test"].values())
-    figures = {p.stem for p in (tmp_path / "figures").glob("*.png")}
-    expected = {f"fig6{c}_flat_smoke" for c in "abcdefgh"}
-    expected |= {f"fig6{c}_upslope_downstairs_smoke" for c in "ijklmn"}
-    expected |= {"fig7_upslope_downstairs_smoke", "fig8_terrain_power_smoke"}
-    expected |= {"fig9_terrain_wsm_smoke"}
-    assert expected <= figures
-
-    assert set(walking["terrain_mean_power_w"]) == {"flat", "upslope_downstairs"}
-    assert len(walking["terrain_not_yet_run"]) == 5
-    for terrain, video in walking["terrain_videos"].items():
-        assert video["path"] == f"videos/{walking['terrain_runs'][terrain]}.gif"
-        path = tmp_path / video["path"]  # relative to the store: the store can move
-        with Image.open(path) as gif:
-            assert gif.n_frames == video["frames"] > 0
-
-
 def test_record_numbers_merges_into_one_json_object(tmp_path):
     path = tmp_path / "tables" / "walking_smoke.json"
     evaluation.record_numbers(path, {"mean_power_w": {"0.5": 100.0}, "speed": np.float64(0.5)})
@@ -326,3 +265,34 @@ def test_record_numbers_merges_into_one_json_object(tmp_path):
     path.write_text("[1, 2]")
     with pytest.raises(CorruptRunError, match="JSON object"):
         evaluation.record_numbers(path, {"a": 1})
+
+
+def test_the_evaluate_command_writes_only_when_asked(smoke_store, capsys):
+    root, _ = smoke_store
+    table = root / "tables" / "walking_test_smoke.json"
+    args = ["evaluate", "--group", "2", "--results", str(root), "--episodes", "1"]
+    assert main([*args, "--duration", "0.2"]) == 0
+    assert not table.exists()
+    assert json.loads(capsys.readouterr().out)["episodes"] == 1
+    assert main([*args, "--duration", "0.2", "--record"]) == 0
+    assert list(json.loads(table.read_text())) == [make_run_config(2, "flat", 0, "smoke").run_id]
+
+
+@pytest.mark.parametrize(
+    "flag, value, message",
+    [
+        ("--seed", "-1", r"argument --seed: -1 is not an integer in \[0, 4294967295\]"),
+        ("--desired-speed", "nan", r"argument --desired-speed: nan is not a speed in \(0, 5.0\]"),
+        ("--desired-speed", "0", "argument --desired-speed: 0 is not a speed"),
+        ("--episodes", "0", r"argument --episodes: 0 is not an integer in \[1, 10000\]"),
+        ("--profile", "huge", "argument --profile: invalid choice: 'huge'"),
+    ],
+)
+def test_bad_command_line_arguments_name_the_flag_and_make_nothing(
+    tmp_path, capsys, flag, value, message
+):
+    with pytest.raises(SystemExit) as stop:
+        main(["evaluate", "--group", "2", "--results", str(tmp_path), flag, value])
+    assert stop.value.code == 2
+    assert re.search(message, capsys.readouterr().err)
+    assert list(tmp_path.iterdir()) == []

@@ -141,6 +141,7 @@ def rastrigin(x: np.ndarray) -> np.ndarray:
     return 10 * x.shape[-1] + np.sum(x * x - 10 * np.cos(2 * np.pi * x), axis=-1)
 
 
+@pytest.mark.slow
 def test_ga_beats_random_search_on_rastrigin():
     box, generations, population = 5.12, 50, 40
     ga_best, random_best = [], []

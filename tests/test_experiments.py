@@ -99,7 +99,7 @@ def test_a_run_config_resolves_its_schedule_and_environment():
         ({"schedule": PROFILES["smoke"]}, "schedule does not match profile 'paper'"),
         ({"env": EnvConfig(terrain="flat")}, r"env.terrain = 'flat' contradicts"),
         ({"env": EnvConfig(terrain="slope_15", observation_dim=37)}, "env.observation_dim"),
-        ({"seed": -1}, "seed must be a non-negative integer"),
+        ({"seed": -1}, r"seed must be an integer in \[0, 4294967295\]"),
         ({"desired_speed_m_s": float("nan")}, "desired_speed_m_s must be a number in"),
         ({"desired_speed_m_s": -3.0}, "desired_speed_m_s must be a number in"),
     ],

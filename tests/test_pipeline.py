@@ -2,9 +2,10 @@
 
 import pytest
 
+from evogait import pipeline
 from evogait.experiments import make_run_config, study_grid
 from evogait.pipeline import reproduce
-from evogait.store import RunFolder
+from evogait.store import REPO_ROOT, RunFolder
 
 
 def test_grid_covers_the_papers_comparisons():
@@ -36,3 +37,26 @@ def test_reproduce_rejects_bad_input(tmp_path):
         reproduce("fast", (0,), tmp_path)
     with pytest.raises(ValueError, match="no run of the grid matches"):
         reproduce("smoke", (0,), tmp_path, only=["g9-moon"])
+
+
+def test_analysis_notebooks_render_again_only_when_their_inputs_change(
+    tmp_path, capsys, monkeypatch
+):
+    monkeypatch.setattr(pipeline, "ANALYSIS_NOTEBOOKS", ("12_table5_algorithms.ipynb",))
+    output = tmp_path / "notebooks" / "12_table5_algorithms_smoke.ipynb"
+    reproduce("smoke", (0,), tmp_path, only=["g1-flat"])
+    stamp = output.stat().st_mtime_ns
+    capsys.readouterr()
+    reproduce("smoke", (0,), tmp_path, only=["g1-flat"])
+    assert "its inputs are unchanged, not re-rendered" in capsys.readouterr().out
+    assert output.stat().st_mtime_ns == stamp
+    reproduce("smoke", (0,), tmp_path, only=["g0-flat"])  # a new complete run in the store
+    assert "rendering 12_table5_algorithms.ipynb" in capsys.readouterr().out
+    assert output.stat().st_mtime_ns != stamp
+
+
+def test_paths_inside_the_repository_are_passed_relative(tmp_path):
+    inside = REPO_ROOT / "results"
+    assert pipeline._in_repo(inside / "notebooks" / "x.ipynb") == "results/notebooks/x.ipynb"
+    assert pipeline._seen_from_notebooks(inside) == "../results"
+    assert pipeline._seen_from_notebooks(tmp_path) == str(tmp_path.resolve())

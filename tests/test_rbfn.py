@@ -1,11 +1,11 @@
-"""RBFN of Eq. (7)-(9): centres, fit of the marker curve, periodicity."""
+"""RBFN of Eq. (7)-(9): centres, fit of the marker curve, its output on the oscillator."""
 
 import math
 
 import numpy as np
 import pytest
 
-from evogait.cpg import HopfParams, limit_cycle_point
+from evogait.cpg import HopfOscillator, HopfParams, limit_cycle_point
 from evogait.rbfn import RBFNetwork, RBFNParams
 from evogait.trajectory import initial_markers, sample
 
@@ -49,11 +49,20 @@ def test_fit_reproduces_perturbed_curves(seed):
     assert dense_error(net, markers) < FIT_TOLERANCE_M
 
 
-def test_output_is_periodic_in_t():
+def test_output_driven_by_the_integrated_oscillator_returns_after_one_period():
+    """The RBFN on the Hopf oscillator's integrated state (not on a point of the circle) repeats
+    after T: this fails if the oscillator's frequency or the centres' phases were wrong."""
     net = RBFNetwork.fit(initial_markers())
-    t = np.linspace(0, HOPF.period_s, 50)
-    at = lambda s: net(limit_cycle_point(2 * math.pi * s / HOPF.period_s, HOPF.radius))  # noqa: E731
-    np.testing.assert_allclose(at(t), at(t + HOPF.period_s), atol=1e-12)
+    oscillator = HopfOscillator(HOPF)
+    oscillator.reset()
+    outputs = []
+    for _ in range(2 * round(HOPF.period_s / 0.02) + 1):
+        outputs.append(net(oscillator.state))
+        oscillator.step(0.02)
+    half = len(outputs) // 2
+    np.testing.assert_allclose(outputs[half], outputs[0], atol=1e-4)
+    np.testing.assert_allclose(outputs[-1], outputs[0], atol=1e-4)
+    assert np.ptp(np.array(outputs)[:, 1]) > 0.1  # and it does move: the swing in between
     assert net(np.zeros((3, 7, 2))).shape == (3, 7, 2)
 
 

@@ -16,12 +16,16 @@ def go1_reference():
     return ReferenceGenerator.for_robot(GO1)
 
 
-def test_targets_periodic_in_t(go1_reference):
-    np.testing.assert_allclose(
-        go1_reference.joint_targets_at(0.0), go1_reference.joint_targets_at(PERIOD_S), atol=1e-12
-    )
+def test_diagonal_legs_move_together_and_the_pairs_half_a_period_apart(go1_reference):
+    """A trot: FR and RL share a phase, FL and RR lag them by T/2 (hip and knee; abduction is
+    mirrored across the sides)."""
     t = np.linspace(0, PERIOD_S, 40)
-    assert go1_reference.joint_targets_at(t).shape == (40, 12)
+    now = go1_reference.joint_targets_at(t).reshape(40, 4, 3)
+    later = go1_reference.joint_targets_at(t + PERIOD_S / 2).reshape(40, 4, 3)
+    np.testing.assert_allclose(now[:, 0, 1:], now[:, 3, 1:], atol=1e-9)  # FR with RL
+    np.testing.assert_allclose(now[:, 0, 1:], later[:, 1, 1:], atol=1e-9)  # FL = FR, T/2 later
+    np.testing.assert_allclose(now[:, 0, 1:], later[:, 2, 1:], atol=1e-9)  # RR = FR, T/2 later
+    assert np.ptp(now[:, 0, 2]) > 0.3  # the knee swings
     assert go1_reference.foot_offsets_at(t).shape == (40, 4, 2)
 
 

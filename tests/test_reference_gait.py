@@ -7,7 +7,7 @@ from evogait.reference import ReferenceGenerator
 from evogait.robot import get_robot
 
 
-@pytest.mark.parametrize("robot", ["go1", "a1"])
+@pytest.mark.parametrize("robot", ["go1", pytest.param("a1", marks=pytest.mark.slow)])
 def test_reference_alone_walks_upright_in_a_trot(make_quadruped, robot):
     env = make_quadruped(
         reference=ReferenceGenerator.for_robot(get_robot(robot)), robot=robot, episode_steps=500

@@ -1,15 +1,14 @@
 """Table 2: the GO1-like body's numbers, its standing height, and the A1 as a second size."""
 
 import numpy as np
-import pybullet
 import pytest
-from pybullet_utils.bullet_client import BulletClient
 
+from evogait.env import connect_direct
 from evogait.robot import A1, GO1, get_robot
 
 
 def _load(spec):
-    c = BulletClient(connection_mode=pybullet.DIRECT)
+    c = connect_direct()
     body = c.loadURDF(str(spec.urdf_path()), flags=c.URDF_USE_INERTIA_FROM_FILE)
     return c, body
 

@@ -3,10 +3,9 @@
 import math
 
 import numpy as np
-import pybullet
 import pytest
-from pybullet_utils.bullet_client import BulletClient
 
+from evogait.env import connect_direct
 from evogait.terrain import CATALOGUE, L0_M, L1_M, L2_M, STEP_RISE_M, get_terrain
 
 
@@ -71,7 +70,7 @@ def test_features_list_every_riser_and_slope_in_order():
 def test_built_surface_matches_height_function(name):
     """A ray cast down onto the built bodies lands on the analytic height."""
     t = get_terrain(name)
-    c = BulletClient(connection_mode=pybullet.DIRECT)
+    c = connect_direct()
     t.build(c)
     xs = np.linspace(-1.5, 12.0, 60) + 0.013  # off the step edges
     hits = c.rayTestBatch([[x, 0.3, 10.0] for x in xs], [[x, 0.3, -10.0] for x in xs])

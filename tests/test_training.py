@@ -88,8 +88,7 @@ def test_a_killed_run_resumes_and_matches_an_uninterrupted_one(tmp_path):
         [sys.executable, "-c", script], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
     )
     folder = RunFolder(root, config.run_id)
-    deadline = time.time() + 120
-    while folder.latest_checkpoint() is None and proc.poll() is None and time.time() < deadline:
+    while folder.latest_checkpoint() is None and proc.poll() is None:  # pytest-timeout guards
         time.sleep(0.05)
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
@@ -201,3 +200,21 @@ def test_the_paper_rule_accepts_the_best_that_beats_one_baseline(tmp_path):
         assert record["margin"] == pytest.approx(
             record["best_fitness"] - record["baseline_fitness"]
         )
+
+
+def test_a_failed_run_is_marked_failed_with_its_error_and_resumes(tmp_path, monkeypatch):
+    config = make_run_config(1, "flat", 0, "smoke")
+
+    def crash(self):
+        raise RuntimeError("simulated crash")
+
+    monkeypatch.setattr(Trainer, "run", crash)
+    with pytest.raises(RuntimeError, match="simulated crash"):
+        train(config, root=tmp_path, progress=False)
+    status = list_runs(tmp_path)["status"][0]
+    assert status.startswith("failed") and "RuntimeError: simulated crash" in status
+    monkeypatch.undo()
+    train(config, root=tmp_path, progress=False)
+    runs = list_runs(tmp_path)
+    assert list(runs["status"]) == ["complete"]
+    assert list(runs["V_d"]) == [0.5] and list(runs["pushes"]) == [False]

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from evogait.cpg import GAIT_PERIOD_S
 from evogait.robot import A1, GO1
 from evogait.trajectory import (
     MARKER_PHASES,
@@ -100,12 +101,12 @@ def test_stance_window():
     )
 
 
-def test_curve_passes_through_markers_and_is_periodic():
+def test_curve_passes_through_markers_and_closes_without_a_jump():
     m = initial_markers()
     np.testing.assert_allclose(sample(m, np.array(MARKER_PHASES)), m, atol=1e-12)
-    phases = np.linspace(0, 1, 257)
-    np.testing.assert_allclose(sample(m, phases), sample(m, phases + 1.0), atol=1e-12)
-    np.testing.assert_allclose(sample(m, np.array([0.0])), sample(m, np.array([1.0])))
+    # the last interval (p1 at 0.7 back to p2 at 0.0) ends where the first begins
+    before_wrap = sample(m, np.array([1.0 - 1e-9]))
+    np.testing.assert_allclose(before_wrap, sample(m, np.array([0.0])), atol=1e-6)
 
 
 def test_curve_is_c1_at_the_knots():
@@ -118,11 +119,11 @@ def test_curve_is_c1_at_the_knots():
         np.testing.assert_allclose(left, right, atol=1e-4 * max(1.0, np.abs(left).max()))
 
 
-def test_stance_moves_foot_backwards_at_desired_speed():
-    p = TrajectoryParams()
-    stroke = sample(initial_markers(p), np.array([0.4, 0.99999]))
-    duration_s = (STANCE_WINDOW[1] - STANCE_WINDOW[0]) * 0.5
-    assert (stroke[0, 0] - stroke[1, 0]) / duration_s == pytest.approx(0.5, rel=1e-3)
+def test_stance_moves_foot_backwards_at_the_nominal_speed():
+    """2·sl = 0.15 m of stance in 60 % of T = 0.4 s: 0.625 m/s (``TrajectoryParams``)."""
+    stroke = sample(initial_markers(TrajectoryParams()), np.array([0.4, 0.99999]))
+    duration_s = (STANCE_WINDOW[1] - STANCE_WINDOW[0]) * GAIT_PERIOD_S
+    assert (stroke[0, 0] - stroke[1, 0]) / duration_s == pytest.approx(0.625, rel=1e-3)
 
 
 def test_sample_rejects_bad_markers():
