@@ -41,9 +41,10 @@ reproduce: $(STAMP) ## the study: PROFILE=smoke|quick|paper SEEDS="0 1 2" ONLY="
 bench: $(STAMP) ## print speed ratios measured side by side
 	$(PY) benchmarks/bench.py
 
-lint: $(STAMP) ## ruff check and format check
+lint: $(STAMP) ## ruff check, format check, and mypy on evogait/
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/ruff format --check .
+	$(VENV)/bin/mypy
 
 format: $(STAMP) ## apply ruff's formatting and safe fixes
 	$(VENV)/bin/ruff format .

@@ -135,10 +135,10 @@ def table5(profile: str, seeds: Iterable[int], root=None) -> pd.DataFrame:
     paper's, mean over the seeds that exist."""
     rows = []
     for algorithm, paper in PAPER_TABLE5.items():
-        values = [
+        found = [
             final_reward(make_run_config(2, "flat", s, profile, algorithm), root) for s in seeds
         ]
-        values = [v for v in values if v is not None]
+        values = [v for v in found if v is not None]
         rows.append(
             {
                 "algorithm": algorithm.upper(),
@@ -153,8 +153,8 @@ def table5(profile: str, seeds: Iterable[int], root=None) -> pd.DataFrame:
 
 # -- the claims table --------------------------------------------------------------------------
 def _mean_final(group: int, terrain: str, profile: str, seeds, root, **kw) -> float | None:
-    values = [final_reward(make_run_config(group, terrain, s, profile, **kw), root) for s in seeds]
-    values = [v for v in values if v is not None]
+    found = [final_reward(make_run_config(group, terrain, s, profile, **kw), root) for s in seeds]
+    values = [v for v in found if v is not None]
     return float(np.mean(values)) if values else None
 
 
@@ -267,11 +267,11 @@ def claims_table(profile: str, seeds: Iterable[int], root=None) -> pd.DataFrame:
                 seeds[:1],
             )
         )
-    wins = [
-        (t, f[(5, t)], f[(0, t)])
-        for t in FIG5_TERRAINS
-        if f[(5, t)] is not None and f[(0, t)] is not None
-    ]
+    wins: list[tuple[str, float, float]] = []
+    for t in FIG5_TERRAINS:
+        ga, fixed = f[(5, t)], f[(0, t)]
+        if ga is not None and fixed is not None:
+            wins.append((t, ga, fixed))
     ok = None if len(wins) < len(FIG5_TERRAINS) else all(a > b for _, a, b in wins)
     rows.append(
         _claim(
@@ -383,7 +383,8 @@ def _terrain_claim(data: dict, profile: str, seeds) -> dict[str, Any]:
     wsm = {t: w for t, w in data.get("terrain_mean_wsm_m", {}).items() if w is not None}
     ours, ok, one = None, None, False
     if power and wsm:
-        top_power, top_wsm = max(power, key=power.get), max(wsm, key=wsm.get)
+        top_power = max(power, key=lambda t: power[t])
+        top_wsm = max(wsm, key=lambda t: wsm[t])
         ours = (
             f"largest power: {top_power} ({power[top_power]:.0f} W); largest WSM: {top_wsm} "
             f"({wsm[top_wsm]:.3f} m); {len(power)} of {len(FIG5_TERRAINS)} terrains"

@@ -224,7 +224,7 @@ def wsm_trace_m(trace: Mapping[str, np.ndarray]) -> np.ndarray:
     )
 
 
-def average_forward_speed(trace: dict[str, np.ndarray]) -> float:
+def average_forward_speed(trace: Mapping[str, np.ndarray]) -> float:
     """Distance travelled along +x divided by the time taken [m/s]."""
     distance = trace["base_position_m"][-1, 0] - trace["start_position_m"][0]
     return float(distance / trace["time_s"][-1])

@@ -240,7 +240,8 @@ class GeneticAlgorithm(EvolutionaryOptimizer):
     def tell(self, fitness: np.ndarray) -> None:
         """As the base class; then the E fittest candidates become the elites (parents)."""
         population = self._pending
-        super().tell(fitness)
+        super().tell(fitness)  # raises without a pending generation
+        assert population is not None
         order = np.argsort(-np.asarray(fitness, dtype=float), kind="stable")
         self._elites = population[order[: self.config.elite_count]].copy()
 

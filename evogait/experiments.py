@@ -188,7 +188,9 @@ class UpdateSettings:
 
     def make_optimizer(self, seed: int, initial: np.ndarray | None = None):
         """The optimizer these settings describe, seeded."""
-        bounds = None if self.bounds is None else tuple(np.array(b) for b in self.bounds)
+        bounds = None
+        if self.bounds is not None:
+            bounds = (np.array(self.bounds[0]), np.array(self.bounds[1]))
         return make_optimizer(
             self.method, NUM_MARKER_PARAMETERS, seed, initial, bounds, **self.optimizer
         )

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -220,7 +221,7 @@ LINE_STYLES = ("-", "--", "-.", ":")
 """Conditions cycle through these as well as through colours, so identical curves stay visible."""
 
 
-def _line_style(i: int) -> dict[str, str]:
+def _line_style(i: int) -> dict[str, Any]:
     """The colour and dash of the ``i``-th condition's line."""
     return {"color": f"C{i}", "linestyle": LINE_STYLES[i % len(LINE_STYLES)]}
 
@@ -258,7 +259,7 @@ def plot_speed_tracking(
     measured = np.asarray(measured_m_s, dtype=float)
     if measured.shape != desired.shape:
         raise ValueError(f"desired {desired.shape} and measured {measured.shape} differ")
-    x = np.arange(len(desired))
+    x = np.arange(len(desired), dtype=float)
     width = 0.38 if paper_m_s is not None else 0.6
     if paper_m_s is not None:
         paper = np.asarray(paper_m_s, dtype=float)

@@ -100,7 +100,8 @@ class ReferenceGenerator:
         self.geometry = geometry
         self.startup_s = float(startup_s)
         self._elapsed_s = 0.0
-        self.standing_angles_rad = tuple(float(a) for a in standing_angles_rad)
+        abduction, hip, knee = (float(a) for a in standing_angles_rad)
+        self.standing_angles_rad = (abduction, hip, knee)
         self.trajectory = trajectory if trajectory is not None else TrajectoryParams()
         self.period_s = float(period_s)
         if marker_offsets_m is None:
@@ -110,7 +111,7 @@ class ReferenceGenerator:
         if offsets.shape != (NUM_MARKER_PARAMETERS,) or not np.all(np.isfinite(offsets)):
             raise ValueError(
                 f"marker offsets must be {NUM_MARKER_PARAMETERS} finite numbers, "
-                f"got shape {np.shape(marker_offsets_m)}"
+                f"got shape {offsets.shape}"
             )
         self._offsets = offsets
         self._hopf = HopfParams(period_s=self.period_s, alpha_per_s=hopf_alpha_per_s)

@@ -16,6 +16,7 @@ import hashlib
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pybullet_data
@@ -117,7 +118,7 @@ GO1_JOINT_LIMITS_RAD = {
 }
 GO1_JOINT_VELOCITY_LIMIT_RAD_S = 30.0
 
-TABLE2_COMMON = dict(
+TABLE2_COMMON: dict[str, Any] = dict(
     kp=(80.0, 120.0, 90.0),
     kd=(2.0, 4.0, 3.0),
     torque_limit_nm=33.5,
@@ -187,6 +188,7 @@ def _link(name: str, mass: float, com: tuple, size: tuple | None, radius: float 
         inertia = (0.4 * mass * radius**2,) * 3
         geometry = f'<sphere radius="{radius}"/>'
     else:
+        assert size is not None, "a link is a sphere or a box"
         inertia = _box_inertia(mass, *size)
         geometry = f'<box size="{size[0]} {size[1]} {size[2]}"/>'
     origin = f'<origin xyz="{com[0]} {com[1]} {com[2]}" rpy="0 0 0"/>'

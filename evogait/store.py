@@ -41,7 +41,7 @@ def results_root(root: str | Path | None = None) -> Path:
     return Path(os.environ.get(RESULTS_ENV_VAR, REPO_ROOT / "results"))
 
 
-def atomic_write(path: Path, write: Callable[[Path], None]) -> None:
+def atomic_write(path: Path, write: Callable[[Path], object]) -> None:
     """Write through a temporary file in the same folder, then rename over ``path``."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
@@ -86,7 +86,7 @@ def read_table(path: Path) -> pd.DataFrame:
 def write_arrays(path: Path, arrays: dict[str, np.ndarray]) -> None:
     def write(p: Path) -> None:
         with open(p, "wb") as f:
-            np.savez(f, **arrays)
+            np.savez(f, allow_pickle=False, **arrays)
 
     atomic_write(path, write)
 

@@ -21,12 +21,12 @@ import random
 import sys
 import time
 from dataclasses import dataclass, replace
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import torch
 from stable_baselines3 import DDPG, SAC, TD3
-from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.noise import NormalActionNoise
 from stable_baselines3.common.vec_env import DummyVecEnv
@@ -50,7 +50,9 @@ from .store import (
 )
 
 ACTIVATIONS = {"tanh": torch.nn.Tanh, "relu": torch.nn.ReLU}
-ALGORITHM_CLASSES: dict[str, type[BaseAlgorithm]] = {"sac": SAC, "td3": TD3, "ddpg": DDPG}
+Learner = SAC | TD3
+"""The off-policy learners of Table 5 (DDPG is a TD3 in stable-baselines3)."""
+ALGORITHM_CLASSES: dict[str, type[SAC] | type[TD3]] = {"sac": SAC, "td3": TD3, "ddpg": DDPG}
 TERM_NAMES = tuple(RewardWeights().as_dict())
 
 
@@ -70,9 +72,7 @@ def fitness_env_config(config: RunConfig) -> EnvConfig:
     return replace(env, episode_steps=config.update.fitness_steps, initial_joint_noise_rad=noise)
 
 
-def make_model(
-    config: RunConfig, env: DummyVecEnv, buffer_size: int | None = None
-) -> BaseAlgorithm:
+def make_model(config: RunConfig, env: DummyVecEnv, buffer_size: int | None = None) -> Learner:
     """The RL learner with Table 4's settings (two hidden layers, tanh) for ``config.algorithm``
     (``buffer_size`` overrides the schedule's, for a model that only evaluates)."""
     s, p = config.sac, config.schedule
@@ -95,7 +95,7 @@ def make_model(
     if config.algorithm == "sac":
         kwargs["ent_coef"] = s.ent_coef
     else:
-        dim = env.action_space.shape[0]
+        (dim,) = env.action_space.shape or (0,)
         kwargs["action_noise"] = NormalActionNoise(
             np.zeros(dim), s.deterministic_exploration_std * np.ones(dim)
         )
@@ -113,7 +113,7 @@ class EpisodeRecorder(BaseCallback):
     def _reset_sums(self) -> None:
         self.sums = dict.fromkeys(TERM_NAMES, 0.0)
         self.length = 0
-        self.start_x: float | None = None
+        self.start_x = 0.0
 
     def _on_step(self) -> bool:
         info = self.locals["infos"][0]
@@ -132,7 +132,7 @@ class EpisodeRecorder(BaseCallback):
         if self.length == 0:
             return
         duration = self.length * self.trainer.config.env.control_period_s
-        row = {
+        row: dict[str, Any] = {
             "episode": len(self.trainer.episodes),
             "end_step": self.trainer.model.num_timesteps,
             "return": sum(self.sums.values()),
@@ -149,7 +149,7 @@ class EpisodeRecorder(BaseCallback):
 
     def cut(self) -> None:
         """End the current episode at a checkpoint or update boundary."""
-        x = float(self.trainer.train_env.envs[0].unwrapped.base_position_m[0])
+        x = float(self.trainer.training_env.base_position_m[0])
         self.finish("cut", x)
 
 
@@ -198,6 +198,17 @@ class Trainer:
         self.recorder = EpisodeRecorder(self)
         self._bar: tqdm | None = None
         self._update_steps: list[int] = []
+
+    @property
+    def replay_buffer(self) -> ReplayBuffer:
+        """SAC's replay buffer, shared with the fitness episodes (Algorithm 3)."""
+        assert self.model.replay_buffer is not None, "off-policy learners have one"
+        return self.model.replay_buffer
+
+    @property
+    def training_env(self) -> QuadrupedEnv:
+        """The environment SAC trains on (inside its vectorised wrapper)."""
+        return cast(QuadrupedEnv, self.train_env.envs[0].unwrapped)
 
     @staticmethod
     def _seed_everything(seed: int) -> None:
@@ -275,6 +286,7 @@ class Trainer:
         env.set_reference(self.reference.with_parameters(parameters))
         obs, _ = env.reset(seed=start_seed)
         fitness, steps = 0.0, 0
+        assert self.config.update is not None
         paired = self.config.update.selection == "paired"
         deterministic = paired or self.config.algorithm != "sac"
         noise = None if paired else self.model.action_noise
@@ -283,7 +295,7 @@ class Trainer:
             if noise is not None:
                 action = np.clip(action + noise(), -1.0, 1.0)
             next_obs, reward, terminated, truncated, _ = env.step(action)
-            self.model.replay_buffer.add(
+            self.replay_buffer.add(
                 obs[None],
                 next_obs[None],
                 action[None],
@@ -357,7 +369,7 @@ class Trainer:
             record["margin"] = self.optimizer.best_fitness - baseline
         if accepted:
             self.reference = self.reference.with_parameters(chosen)
-            self.train_env.envs[0].unwrapped.set_reference(self.reference)
+            self.training_env.set_reference(self.reference)
         record |= {"accepted": accepted, "parameters": self.reference.parameter_vector.tolist()}
         self.references.append(record)
 
@@ -366,6 +378,7 @@ class Trainer:
         generation and the current reference, each from the same fresh start states. Returns the
         candidate with the best mean and its gains over the current reference, start by start."""
         settings = self.config.update
+        assert settings is not None
         order = np.argsort(-fitness, kind="stable")
         shortlist: list[np.ndarray] = []
         for i in order:
@@ -414,7 +427,7 @@ class Trainer:
                 },
                 folder / "learner.pt",
             )
-            buffer = self.model.replay_buffer
+            buffer = self.replay_buffer
             filled = buffer.buffer_size if buffer.full else buffer.pos
             write_arrays(
                 folder / "replay.npz",
@@ -430,7 +443,7 @@ class Trainer:
                     )
                 },
             )
-            train_env = self.train_env.envs[0].unwrapped
+            train_env = self.training_env
             state = {
                 "num_timesteps": self.model.num_timesteps,
                 "n_updates": self.model._n_updates,
@@ -474,7 +487,7 @@ class Trainer:
         self.model.actor.optimizer.load_state_dict(learner["actor_optimizer"])
         self.model.critic.optimizer.load_state_dict(learner["critic_optimizer"])
         torch.set_rng_state(learner["torch_rng"])
-        buffer = self.model.replay_buffer
+        buffer = self.replay_buffer
         for name, values in read_arrays(folder / "replay.npz").items():
             getattr(buffer, name)[: len(values)] = values
         buffer.pos, buffer.full = state["buffer_pos"], state["buffer_full"]
@@ -484,13 +497,13 @@ class Trainer:
         np.random.set_state(_numpy_global_from(state["numpy_global_rng"]))  # noqa: NPY002
         random.setstate(_python_from(state["python_rng"]))
         self.model.action_space.np_random.bit_generator.state = state["action_space_rng"]
-        self.train_env.envs[0].unwrapped.np_random.bit_generator.state = state["train_env_rng"]
+        self.training_env.np_random.bit_generator.state = state["train_env_rng"]
         self.ec_env.np_random.bit_generator.state = state["ec_env_rng"]
         self.train_env._reset_seeds()  # the restored generator, not the seed, drives resets
         if self.optimizer is not None:
             self.optimizer.load_state_dict(state["optimizer"])
         self.reference = self.reference.with_parameters(np.array(state["reference_parameters"]))
-        self.train_env.envs[0].unwrapped.set_reference(self.reference)
+        self.training_env.set_reference(self.reference)
         self.reference_update = state["reference_update"]
         self.ec_transitions = state["ec_transitions"]
         self.wall_time_s = state["wall_time_s"]
@@ -519,7 +532,7 @@ class Trainer:
             "episodes": len(self.episodes),
             "reference_updates": self.reference_update,
             "ec_transitions": self.ec_transitions,
-            "replay_buffer_size": self.model.replay_buffer.size(),
+            "replay_buffer_size": self.replay_buffer.size(),
             "mean_return_last_10": float(np.mean(tail)) if tail else None,
             "wall_time_s": round(self.wall_time_s, 1),
         }
@@ -558,7 +571,8 @@ def train(config: RunConfig, root=None, progress: bool = True) -> RunFolder:
 
 # -- JSON forms of the random generators' states ----------------------------------------------
 def _numpy_global_state() -> dict[str, Any]:
-    name, keys, pos, has_gauss, cached = np.random.get_state()  # noqa: NPY002
+    state = cast(tuple, np.random.get_state())  # noqa: NPY002
+    name, keys, pos, has_gauss, cached = state
     return {
         "name": name,
         "keys": keys.tolist(),
