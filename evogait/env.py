@@ -9,19 +9,14 @@ interface (a fixed standing pose by default), so the reference generator plugs i
 
 from __future__ import annotations
 
-import ctypes
 import math
-import os
-import sys
-from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
 from typing import Any, Protocol
 
 import gymnasium as gym
 import numpy as np
-import pybullet
-from pybullet_utils.bullet_client import BulletClient
 
+from ._pybullet import connect_direct, pybullet
 from .rewards import RewardShape, RewardWeights, StepMeasurements, weighted_reward_terms
 from .robot import LEG_NAMES, NUM_JOINTS, RobotSpec, get_robot
 from .terrain import Terrain, get_terrain
@@ -29,29 +24,6 @@ from .terrain import Terrain, get_terrain
 GRAVITY_M_S2 = 9.81
 OBSERVATION_DIMS = (37, 49)
 """Partial (37-D) and full (49-D) observation of §4.2."""
-
-
-@contextmanager
-def _native_stdout_silenced():
-    """Send what C code writes to the process's standard output to /dev/null meanwhile
-    (PyBullet prints ``argv[0]=`` on every connection)."""
-    sys.stdout.flush()
-    saved = os.dup(1)
-    sink = os.open(os.devnull, os.O_WRONLY)
-    try:
-        os.dup2(sink, 1)
-        yield
-    finally:
-        ctypes.CDLL(None).fflush(None)  # what C buffered goes to /dev/null too
-        os.dup2(saved, 1)
-        os.close(saved)
-        os.close(sink)
-
-
-def connect_direct() -> BulletClient:
-    """A PyBullet client without a GUI, connected without PyBullet's stray output."""
-    with _native_stdout_silenced():
-        return BulletClient(connection_mode=pybullet.DIRECT)
 
 
 class ReferenceGait(Protocol):
