@@ -220,10 +220,17 @@ FITNESS_SPEED_MARGIN = 1.25
 robot walks below V_d on slopes and stairs)."""
 
 
-def fitness_episode_steps(terrain: str, desired_speed_m_s: float, schedule: Profile) -> int:
+def fitness_episode_steps(
+    terrain: str,
+    desired_speed_m_s: float,
+    schedule: Profile,
+    control_period_s: float,
+    startup_s: float,
+) -> int:
     """N_EC_step for a terrain (Algorithm 2): long enough that a candidate walking at V_d meets
     the terrain's first ascent and first descent (or its first feature, for a terrain that has
-    no descent) with the whole body, within the profile's ``ec_steps_range``."""
+    no descent) with the whole body after the reference's start-up, within the profile's
+    ``ec_steps_range``."""
     features = get_terrain(terrain).features()
     descents = [f for f in features if f.kind in ("step_down", "slope_down")]
     if descents:
@@ -235,8 +242,7 @@ def fitness_episode_steps(terrain: str, desired_speed_m_s: float, schedule: Prof
     else:
         distance = -ASSESSMENT_MARGIN_M
     seconds = FITNESS_SPEED_MARGIN * (distance + ASSESSMENT_MARGIN_M) / desired_speed_m_s
-    control_period_s = EnvConfig().control_period_s
-    steps = math.ceil((ReferenceConfig().startup_s + seconds) / control_period_s)
+    steps = math.ceil((startup_s + seconds) / control_period_s)
     low, high = schedule.ec_steps_range
     return int(min(max(steps, low), high))
 
@@ -354,7 +360,13 @@ class RunConfig:
         return UpdateSettings(
             method=method,
             optimizer=asdict(OPTIMIZERS[method][1](population_size=schedule.ec_candidates)),
-            fitness_steps=fitness_episode_steps(self.terrain, self.desired_speed_m_s, schedule),
+            fitness_steps=fitness_episode_steps(
+                self.terrain,
+                self.desired_speed_m_s,
+                schedule,
+                self.env.control_period_s,
+                self.reference.startup_s,
+            ),
             bounds=marker_offset_bounds(self.reference, self.env.robot),
         )
 

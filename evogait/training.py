@@ -65,11 +65,12 @@ def base_reference(config: RunConfig) -> ReferenceGenerator:
 def fitness_env_config(config: RunConfig) -> EnvConfig:
     """The environment of fitness episodes: the run's, N_EC_step long, and under the ``paired``
     rule with the seeded start-state noise that the candidates of an update share."""
-    env = replace(config.env)
     if config.update is None:
-        return env
+        return config.env
     noise = config.update.fitness_start_noise_rad if config.update.selection == "paired" else 0.0
-    return replace(env, episode_steps=config.update.fitness_steps, initial_joint_noise_rad=noise)
+    return replace(
+        config.env, episode_steps=config.update.fitness_steps, initial_joint_noise_rad=noise
+    )
 
 
 def make_model(config: RunConfig, env: DummyVecEnv, buffer_size: int | None = None) -> Learner:

@@ -32,12 +32,14 @@ def test_paper_schedule_is_10k_then_every_multiple_of_50k():
 def test_fitness_episodes_reach_the_first_ascent_and_descent():
     """A candidate walking at V_d meets the first flight down with its whole body."""
     quick = PROFILES["quick"]
-    steps = fitness_episode_steps("up_downstairs", 0.5, quick)
-    dt = EnvConfig().control_period_s
-    walked_m = 0.5 * (steps * dt - ReferenceConfig().startup_s)
+    dt, startup = EnvConfig().control_period_s, ReferenceConfig().startup_s
+    steps = fitness_episode_steps("up_downstairs", 0.5, quick, dt, startup)
+    walked_m = 0.5 * (steps * dt - startup)
     assert walked_m >= 2.0 + 0.38  # the last riser of the first descent, plus the body
-    assert fitness_episode_steps("flat", 0.5, quick) == quick.ec_steps_range[0]
-    assert fitness_episode_steps("up_downstairs", 0.1, quick) == quick.ec_steps_range[1]
+    assert fitness_episode_steps("flat", 0.5, quick, dt, startup) == quick.ec_steps_range[0]
+    assert (
+        fitness_episode_steps("up_downstairs", 0.1, quick, dt, startup) == quick.ec_steps_range[1]
+    )
     assert make_run_config(2, "up_downstairs", 0, "quick").update.fitness_steps == steps
 
 
