@@ -1,8 +1,17 @@
-"""`make bench`: speed ratios measured side by side in one run (these machines are noisy).
+"""`make bench`: speed ratios measured side by side in one run. These machines are noisy (a
+shared virtual machine: one rate can vary 2x from round to round), so every comparison
+alternates its contenders over many short rounds and compares medians.
 
 Environment: control steps/s of ``QuadrupedEnv`` against a bare PyBullet loop that steps the
-same robot with the same substeps and the same PD law, and reads nothing else. The two are timed
-in alternation, several rounds each, and the median of each is compared.
+same robot with the same substeps and the same PD law, and reads nothing else.
+
+SAC update: the rate of a 256x256x256 float32 matrix product on one thread, the FLOP ceiling it
+implies for one SAC update of Table 4's networks (the FLOPs of stable-baselines3's update,
+counted below), and stable-baselines3's SAC and the framework's ``FastSAC`` in updates/s on the
+same buffer, each as a fraction of the ceiling.
+
+GA generation: one ``paper``-sized generation (40 candidates, N_EC_step of up-downstairs) in
+this process and on every core, with identical fitness checked.
 
 Training: training steps/s of a group-2 run (Algorithm 3 with one reference update, its
 fitness episodes included in the time) against stable-baselines3 SAC alone with the same
@@ -11,6 +20,7 @@ hyperparameters on a null environment of the same dimensions.
 
 from __future__ import annotations
 
+import os
 import statistics
 import tempfile
 import time
@@ -19,13 +29,16 @@ from dataclasses import replace
 import gymnasium as gym
 import numpy as np
 import torch
+from stable_baselines3 import SAC
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 from evogait.env import EnvConfig, QuadrupedEnv, connect_direct
 from evogait.experiments import PROFILES, make_run_config
+from evogait.fitness import FitnessEvaluator
 from evogait.robot import get_robot
+from evogait.sac import FastSAC
 from evogait.store import RunFolder
-from evogait.training import Trainer, make_model
+from evogait.training import Trainer, base_reference, fitness_env_config, make_model
 
 STEPS_PER_ROUND = 300
 ROUNDS = 5
@@ -105,8 +118,154 @@ class NullEnv(gym.Env):
         return np.zeros(49, dtype=np.float32), 0.0, False, self._t >= self._episode_steps, {}
 
 
+def sac_update_flops(obs_dim: int, action_dim: int, hidden: list[int], batch: int) -> float:
+    """FLOPs of stable-baselines3's SAC update (2 FLOPs per multiply-add; matrix products
+    only): actor forward on the states and the next states, actor backward; target critics
+    forward; critics forward and backward (weights and hidden inputs); critics forward on the
+    actor's actions and their full backward (SB3 also computes the weight gradients there)."""
+
+    def macs(inputs, outputs):
+        sizes = [inputs, *hidden, outputs]
+        return sum(a * b for a, b in zip(sizes, sizes[1:], strict=False))
+
+    actor = macs(obs_dim, 2 * action_dim)
+    critic = 2 * macs(obs_dim + action_dim, 1)
+    per_sample = 2 * actor + 2 * actor + critic + 3 * critic + 3 * critic
+    return 2.0 * per_sample * batch
+
+
+def sgemm_flops_per_s(size: int = 256, repeats: int = 200) -> float:
+    a, b = torch.randn(size, size), torch.randn(size, size)
+    a @ b
+    start = time.perf_counter()
+    for _ in range(repeats):
+        a @ b
+    return 2 * size**3 * repeats / (time.perf_counter() - start)
+
+
+def _sac_with_full_buffer(cls, config):
+    model = make_model(
+        config, DummyVecEnv([lambda: NullEnv(500)]), buffer_size=20_000, algorithm_class=cls
+    )
+    rng = np.random.default_rng(0)
+    for i in range(20_000):
+        model.replay_buffer.add(
+            rng.normal(size=(1, 49)).astype(np.float32),
+            rng.normal(size=(1, 49)).astype(np.float32),
+            rng.uniform(-1, 1, (1, 12)).astype(np.float32),
+            rng.normal(size=1),
+            np.array([i % 500 == 499]),
+            [{}],
+        )
+    model._setup_learn(1)
+    return model
+
+
+SAC_ROUNDS, SAC_UPDATES_PER_ROUND = 25, 30
+
+
+def bench_sac_update() -> None:
+    torch.set_num_threads(1)
+    config = make_run_config(2, "flat", 0, "paper")
+    hidden = [config.schedule.hidden_units] * 2
+    flops = sac_update_flops(49, 12, hidden, config.schedule.batch_size)
+    models = {"SB3 SAC": _sac_with_full_buffer(SAC, config)}
+    models["FastSAC"] = _sac_with_full_buffer(FastSAC, config)
+    rates: dict[str, list[float]] = {name: [] for name in models}
+    gemm: list[float] = []
+    for _ in range(SAC_ROUNDS):
+        gemm.append(sgemm_flops_per_s())
+        for name, model in models.items():
+            start = time.perf_counter()
+            model.train(SAC_UPDATES_PER_ROUND, model.batch_size)
+            rates[name].append(SAC_UPDATES_PER_ROUND / (time.perf_counter() - start))
+    ceiling = statistics.median(gemm) / flops
+    median = {name: statistics.median(r) for name, r in rates.items()}
+    print(
+        f"SAC update: Table 4 networks (2x{hidden[0]} tanh), batch "
+        f"{config.schedule.batch_size}, 1 thread, {flops / 1e9:.3f} GFLOP per SB3 update; "
+        f"{SAC_ROUNDS} alternating rounds of {SAC_UPDATES_PER_ROUND} updates, medians"
+    )
+    print(f"  sgemm 256^3             : {statistics.median(gemm) / 1e9:8.1f} GFLOP/s")
+    print(f"  FLOP ceiling            : {ceiling:8.1f} updates/s")
+    for name, rate in median.items():
+        print(f"  {name:<24}: {rate:8.1f} updates/s = {rate / ceiling:.2f} of the ceiling")
+    ratio = median["FastSAC"] / median["SB3 SAC"]
+    print(f"  ratio FastSAC / SB3     : {ratio:8.2f}  (target >= 1.4; >= 0.6 of the ceiling)")
+
+
+GA_ROUNDS = 3
+
+
+def bench_ga_generation() -> None:
+    """One paper-sized GA generation with a frozen (untrained) Table 4 policy."""
+    torch.set_num_threads(1)
+    config = make_run_config(2, "up_downstairs", 0, "paper")
+    workers = os.cpu_count() or 1
+    base = base_reference(config)
+    env = QuadrupedEnv(fitness_env_config(config), base)
+    model = make_model(config, DummyVecEnv([lambda: env]), buffer_size=1)
+    assert config.update is not None
+    population = config.update.make_optimizer(0, base.parameter_vector).ask()
+    candidates = [(p, 12345) for p in population]
+
+    def policy(obs):
+        return model.predict(obs, deterministic=True)[0]
+
+    evaluators = {1: FitnessEvaluator(config, env, base, 1)}
+    evaluators[workers] = FitnessEvaluator(config, env, base, workers)
+    evaluators[workers].evaluate(model, candidates[:workers], policy)  # start the workers
+    times: dict[int, list[float]] = {n: [] for n in evaluators}
+    fitness: dict[int, list[float]] = {}
+    steps = 0
+    for _ in range(GA_ROUNDS):
+        for n, evaluator in evaluators.items():
+            start = time.perf_counter()
+            episodes = evaluator.evaluate(model, candidates, policy)
+            times[n].append(time.perf_counter() - start)
+            fitness[n] = [e.fitness for e in episodes]
+            steps = sum(e.steps for e in episodes)
+    for evaluator in evaluators.values():
+        evaluator.close()
+    env.close()
+    serial, parallel = statistics.median(times[1]), statistics.median(times[workers])
+    identical = fitness[1] == fitness[workers]
+    print(
+        f"GA generation: {len(candidates)} candidates, N_EC_step "
+        f"{config.update.fitness_steps} on up_downstairs ({steps} steps), "
+        f"{GA_ROUNDS} alternating rounds, medians"
+    )
+    print(f"  in this process         : {serial:8.1f} s")
+    print(f"  on {workers} workers            : {parallel:8.1f} s   (same fitness: {identical})")
+    print(f"  speed-up                : {serial / parallel:8.2f}  (target >= 1.7 on 2 workers)")
+
+
 TRAIN_STEPS = 1500
 WARMUP_STEPS = 300
+
+
+TRAIN_ROUNDS = 2
+
+
+def _framework_rate(config, workers: int) -> tuple[float, int]:
+    with tempfile.TemporaryDirectory() as root:
+        folder = RunFolder(root, config.run_id)
+        folder.create(config.to_dict(), config.profile, config.seed)
+        trainer = Trainer(config, folder, progress=False, fitness_workers=workers)
+        start = time.perf_counter()
+        trainer.run()
+        rate = TRAIN_STEPS / (time.perf_counter() - start)
+        ec = trainer.ec_transitions
+        trainer.close()
+    return rate, ec
+
+
+def _sb3_alone_rate(config) -> float:
+    env = DummyVecEnv([lambda: NullEnv(config.env.episode_steps)])
+    sb3 = make_model(config, env, algorithm_class=SAC)
+    start = time.perf_counter()
+    sb3.learn(TRAIN_STEPS)
+    return TRAIN_STEPS / (time.perf_counter() - start)
 
 
 def bench_training() -> None:
@@ -126,28 +285,33 @@ def bench_training() -> None:
     )
     config = make_run_config(2, "flat", 0, "bench")
     schedule = config.schedule
-    with tempfile.TemporaryDirectory() as root:
-        folder = RunFolder(root, config.run_id)
-        folder.create(config.to_dict(), config.profile, config.seed)
-        trainer = Trainer(config, folder, progress=False)
-        start = time.perf_counter()
-        trainer.run()
-        framework_rate = TRAIN_STEPS / (time.perf_counter() - start)
-        ec = trainer.ec_transitions
-        trainer.close()
-    null = make_model(config, DummyVecEnv([lambda: NullEnv(config.env.episode_steps)]))
-    start = time.perf_counter()
-    null.learn(TRAIN_STEPS)
-    null_rate = TRAIN_STEPS / (time.perf_counter() - start)
+    workers = os.cpu_count() or 1
+    rates: dict[str, list[float]] = {"sb3": [], "framework": [], "framework, workers": []}
+    ec = 0
+    for _ in range(TRAIN_ROUNDS):
+        rates["sb3"].append(_sb3_alone_rate(config))
+        rate, ec = _framework_rate(config, 1)
+        rates["framework"].append(rate)
+        rates["framework, workers"].append(_framework_rate(config, workers)[0])
+    median = {name: statistics.median(r) for name, r in rates.items()}
     print(
         f"training: {TRAIN_STEPS} steps ({WARMUP_STEPS} random), 2x{schedule.hidden_units} tanh, "
-        f"batch {schedule.batch_size}, 1 torch thread; one reference update ({ec} GA steps)"
+        f"batch {schedule.batch_size}, 1 torch thread; one reference update ({ec} GA steps); "
+        f"{TRAIN_ROUNDS} alternating rounds, medians"
     )
-    print(f"  SB3 SAC on a null env   : {null_rate:8.1f} training steps/s")
-    print(f"  evogait group 2 (GA in) : {framework_rate:8.1f} training steps/s")
-    print(f"  ratio framework / null  : {framework_rate / null_rate:8.2f}  (target >= 0.8)")
+    print(f"  SB3 SAC on a null env   : {median['sb3']:8.1f} training steps/s")
+    print(f"  evogait group 2 (GA in) : {median['framework']:8.1f} training steps/s")
+    print(
+        f"  the same, GA on {workers} workers: {median['framework, workers']:8.1f} training steps/s"
+    )
+    print(
+        f"  ratio framework / null  : {median['framework'] / median['sb3']:8.2f}  (target >= 0.85)"
+        f"; with the GA on {workers} workers {median['framework, workers'] / median['sb3']:.2f}"
+    )
 
 
 if __name__ == "__main__":
     bench_environment()
+    bench_sac_update()
+    bench_ga_generation()
     bench_training()

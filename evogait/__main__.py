@@ -37,6 +37,7 @@ SEED = _bounded(int, 0, MAX_SEED, f"an integer in [0, {MAX_SEED}]")
 SPEED = _bounded(float, 0.0, MAX_DESIRED_SPEED_M_S, f"a speed in (0, {MAX_DESIRED_SPEED_M_S}] m/s")
 EPISODES = _bounded(int, 1, 10_000, "an integer in [1, 10000]")
 DURATION = _bounded(float, 0.0, 3600.0, "a duration in (0, 3600] s")
+WORKERS = _bounded(int, 1, 256, "an integer in [1, 256]")
 
 
 def _add_run_arguments(p: argparse.ArgumentParser, pushes_help: str) -> None:
@@ -100,6 +101,12 @@ def main(argv: list[str] | None = None) -> int:
         formatter_class=formatter,
     )
     _add_run_arguments(p_train, "train with §4.6's external pushes")
+    p_train.add_argument(
+        "--fitness-workers",
+        type=WORKERS,
+        default=1,
+        help="processes that evaluate the GA's candidates (same results as 1; paired rule)",
+    )
     p_runs = sub.add_parser("runs", help="list the runs in the store", formatter_class=formatter)
     p_runs.add_argument("--results", default=None, help="results store root (default: results/)")
     p_eval = sub.add_parser(
@@ -133,7 +140,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "train":
             from .training import train
 
-            folder = train(_config(args), root=args.results)
+            folder = train(_config(args), root=args.results, fitness_workers=args.fitness_workers)
             print(json.dumps(folder.summary(), indent=2))
         elif args.command == "reproduce":
             from .pipeline import reproduce

@@ -107,13 +107,26 @@ def provenance(profile: str, seed: int) -> dict[str, Any]:
         "uncommitted_changes": bool(_git("status", "--porcelain", "--untracked-files=no")),
         "python": sys.version.split()[0],
         "packages": {name: _version(name) for name in packages},
-        "machine": {
-            "platform": platform.platform(),
-            "processor": platform.processor() or platform.machine(),
-            "cpu_count": os.cpu_count(),
-        },
+        "machine": machine(),
         "profile": profile,
         "seed": seed,
+    }
+
+
+def machine() -> dict[str, Any]:
+    """The computer, with its CPU model (speeds on two models differ by 2x or more)."""
+    model = None
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return {
+        "platform": platform.platform(),
+        "processor": model or platform.processor() or platform.machine(),
+        "cpu_count": os.cpu_count(),
     }
 
 
@@ -179,6 +192,18 @@ class RunFolder:
                 "the folder was changed by hand or belongs to another version of the code. "
                 "Move it away to recompute the run."
             )
+
+    def record_session(self, **fields: Any) -> None:
+        """Append one training session (a start or a resume) to the provenance: the step it
+        starts from, the commit and the machine that computed it, and ``fields``."""
+        sessions = self.provenance().get("sessions", [])
+        session = {
+            "commit": _git("rev-parse", "HEAD"),
+            "uncommitted_changes": bool(_git("status", "--porcelain", "--untracked-files=no")),
+            "machine": machine(),
+            **fields,
+        }
+        self.update_provenance(sessions=[*sessions, session])
 
     def update_provenance(self, **fields: Any) -> None:
         write_json(self.file(self.PROVENANCE), {**self.provenance(), **fields})

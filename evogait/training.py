@@ -35,9 +35,11 @@ from tqdm import tqdm
 from .env import EnvConfig, QuadrupedEnv
 from .evolution import EvolutionaryOptimizer
 from .experiments import RunConfig
+from .fitness import FitnessEvaluator, Policy
 from .reference import ReferenceGenerator
 from .rewards import RewardWeights
 from .robot import get_robot
+from .sac import FastSAC
 from .store import (
     CorruptRunError,
     RunFolder,
@@ -52,7 +54,7 @@ from .store import (
 ACTIVATIONS = {"tanh": torch.nn.Tanh, "relu": torch.nn.ReLU}
 Learner = SAC | TD3
 """The off-policy learners of Table 5 (DDPG is a TD3 in stable-baselines3)."""
-ALGORITHM_CLASSES: dict[str, type[SAC] | type[TD3]] = {"sac": SAC, "td3": TD3, "ddpg": DDPG}
+ALGORITHM_CLASSES: dict[str, type[SAC] | type[TD3]] = {"sac": FastSAC, "td3": TD3, "ddpg": DDPG}
 TERM_NAMES = tuple(RewardWeights().as_dict())
 
 
@@ -73,9 +75,15 @@ def fitness_env_config(config: RunConfig) -> EnvConfig:
     )
 
 
-def make_model(config: RunConfig, env: DummyVecEnv, buffer_size: int | None = None) -> Learner:
+def make_model(
+    config: RunConfig,
+    env: DummyVecEnv,
+    buffer_size: int | None = None,
+    algorithm_class: type[SAC] | type[TD3] | None = None,
+) -> Learner:
     """The RL learner with Table 4's settings (two hidden layers, tanh) for ``config.algorithm``
-    (``buffer_size`` overrides the schedule's, for a model that only evaluates)."""
+    (``buffer_size`` overrides the schedule's, for a model that only evaluates;
+    ``algorithm_class`` the class, e.g. stable-baselines3's own SAC for comparison)."""
     s, p = config.sac, config.schedule
     kwargs: dict[str, Any] = dict(
         learning_rate=s.learning_rate,
@@ -100,7 +108,8 @@ def make_model(config: RunConfig, env: DummyVecEnv, buffer_size: int | None = No
         kwargs["action_noise"] = NormalActionNoise(
             np.zeros(dim), s.deterministic_exploration_std * np.ones(dim)
         )
-    return ALGORITHM_CLASSES[config.algorithm]("MlpPolicy", env, **kwargs)
+    cls = algorithm_class or ALGORITHM_CLASSES[config.algorithm]
+    return cls("MlpPolicy", env, **kwargs)
 
 
 class EpisodeRecorder(BaseCallback):
@@ -174,7 +183,9 @@ class UpdatePlan:
 class Trainer:
     """One run of Algorithm 3 into a run folder of the results store."""
 
-    def __init__(self, config: RunConfig, folder: RunFolder, progress: bool = True):
+    def __init__(
+        self, config: RunConfig, folder: RunFolder, progress: bool = True, fitness_workers=1
+    ):
         self.config = config
         self.folder = folder
         self.progress = progress
@@ -185,6 +196,7 @@ class Trainer:
         self.train_env.seed(config.seed)
         self.ec_env = QuadrupedEnv(fitness_env_config(config), self.reference)
         self.ec_env.reset(seed=config.seed + 1)
+        self.fitness = FitnessEvaluator(config, self.ec_env, self.reference, fitness_workers)
         self.model = make_model(config, self.train_env)
         self.optimizer: EvolutionaryOptimizer | None = None
         if config.update is not None:
@@ -218,6 +230,7 @@ class Trainer:
         torch.manual_seed(seed)
 
     def close(self) -> None:
+        self.fitness.close()
         self.train_env.close()
         self.ec_env.close()
 
@@ -274,60 +287,47 @@ class Trainer:
         self.model._last_obs = None
 
     # -- Algorithm 1 and 2 --------------------------------------------------------------------
-    def evaluate_candidate(
-        self, parameters: np.ndarray, start_seed: int | None = None
-    ) -> tuple[float, int]:
-        """Algorithm 2: one episode of the candidate reference with the frozen policy; every
-        transition is appended to the replay buffer. Under the ``paired`` rule the action is the
-        policy's deterministic one and the episode starts from the start state ``start_seed``
-        draws; under the ``paper`` rule SAC samples its action (DDPG and TD3 add their noise)
-        and the start follows the environment's own generator. Returns the fitness (the
-        episode's total reward) and the number of transitions."""
-        env = self.ec_env
-        env.set_reference(self.reference.with_parameters(parameters))
-        obs, _ = env.reset(seed=start_seed)
-        fitness, steps = 0.0, 0
+    def _fitness_policy(self) -> Policy:
+        """The frozen policy of fitness episodes (Algorithm 2). Under the ``paired`` rule its
+        deterministic action; under the ``paper`` rule SAC samples its action (DDPG and TD3 add
+        their exploration noise)."""
         assert self.config.update is not None
         paired = self.config.update.selection == "paired"
         deterministic = paired or self.config.algorithm != "sac"
         noise = None if paired else self.model.action_noise
-        while True:
+
+        def act(obs: np.ndarray) -> np.ndarray:
             action, _ = self.model.predict(obs, deterministic=deterministic)
             if noise is not None:
                 action = np.clip(action + noise(), -1.0, 1.0)
-            next_obs, reward, terminated, truncated, _ = env.step(action)
-            self.replay_buffer.add(
-                obs[None],
-                next_obs[None],
-                action[None],
-                np.array([reward]),
-                np.array([terminated or truncated]),
-                [{"TimeLimit.truncated": truncated and not terminated}],
-            )
-            fitness += reward
-            steps += 1
-            obs = next_obs
-            if terminated or truncated:
-                return fitness, steps
+            return action
 
-    def _evaluate(self, step, phase, generation, index, parameters, start_seed=None) -> float:
-        """Evaluate one candidate and record it in the candidates table."""
-        fitness, n = self.evaluate_candidate(parameters, start_seed)
-        self.ec_transitions += n
-        self.candidates.append(
-            {
-                "update": self.reference_update,
-                "step": step,
-                "phase": phase,
-                "generation": generation,
-                "candidate": index,
-                "start_seed": -1 if start_seed is None else start_seed,
-                "fitness": fitness,
-                "transitions": n,
-                **{f"v{k}": float(v) for k, v in enumerate(parameters)},
-            }
-        )
-        return fitness
+        return act
+
+    def _evaluate(self, step, phase, generation, indices, candidates) -> np.ndarray:
+        """Evaluate candidates (parameters, start seed; seed None: the environment's own
+        generator), add their transitions to the replay buffer in order, and record each in
+        the candidates table. Returns their fitness."""
+        episodes = self.fitness.evaluate(self.model, candidates, self._fitness_policy())
+        for index, (parameters, start_seed), episode in zip(
+            indices, candidates, episodes, strict=True
+        ):
+            episode.add_to(self.replay_buffer)
+            self.ec_transitions += episode.steps
+            self.candidates.append(
+                {
+                    "update": self.reference_update,
+                    "step": step,
+                    "phase": phase,
+                    "generation": generation,
+                    "candidate": index,
+                    "start_seed": -1 if start_seed is None else start_seed,
+                    "fitness": episode.fitness,
+                    "transitions": episode.steps,
+                    **{f"v{k}": float(v) for k, v in enumerate(parameters)},
+                }
+            )
+        return np.array([e.fitness for e in episodes])
 
     def update_reference(self, step: int) -> None:
         """Algorithm 1: baseline, N_EC_episode generations of N candidates, then the run's
@@ -340,16 +340,17 @@ class Trainer:
         self.reference_update += 1
         current = self.reference.parameter_vector
         search_seed = self._start_seed(0, 0) if paired else None
-        baseline = self._evaluate(step, "baseline", -1, -1, current, search_seed)
+        baseline = float(self._evaluate(step, "baseline", -1, [-1], [(current, search_seed)])[0])
         self.optimizer.set_best(current, baseline)
         population, fitness = None, None
         for generation in range(self.config.schedule.ec_generations):
             population = self.optimizer.ask()
-            fitness = np.array(
-                [
-                    self._evaluate(step, "search", generation, i, candidate, search_seed)
-                    for i, candidate in enumerate(population)
-                ]
+            fitness = self._evaluate(
+                step,
+                "search",
+                generation,
+                range(len(population)),
+                [(candidate, search_seed) for candidate in population],
             )
             self.optimizer.tell(fitness)
         record: dict[str, Any] = {
@@ -366,7 +367,7 @@ class Trainer:
             record["margin_min"] = float(gains.min())
         else:
             chosen = self.optimizer.best_parameters
-            accepted = self.optimizer.best_fitness > baseline
+            accepted = bool(self.optimizer.best_fitness > baseline)
             record["margin"] = self.optimizer.best_fitness - baseline
         if accepted:
             self.reference = self.reference.with_parameters(chosen)
@@ -388,17 +389,16 @@ class Trainer:
             if len(shortlist) == settings.reevaluated_candidates:
                 break
         seeds = [self._start_seed(1, r) for r in range(settings.reevaluation_starts)]
-        reference_returns = np.array(
-            [self._evaluate(step, "reevaluation", -1, -1, current, s) for s in seeds]
-        )
-        returns = np.array(
-            [
-                [self._evaluate(step, "reevaluation", -1, rank, c, s) for s in seeds]
-                for rank, c in enumerate(shortlist)
-            ]
-        )
-        best = int(np.argmax(returns.mean(axis=1)))
-        return shortlist[best], returns[best] - reference_returns
+        ranks = [-1, *range(len(shortlist))]
+        returns = self._evaluate(
+            step,
+            "reevaluation",
+            -1,
+            [rank for rank in ranks for _ in seeds],
+            [(c, s) for c in [current, *shortlist] for s in seeds],
+        ).reshape(len(ranks), len(seeds))
+        best = int(np.argmax(returns[1:].mean(axis=1)))
+        return shortlist[best], returns[1 + best] - returns[0]
 
     def _start_seed(self, purpose: int, index: int) -> int:
         """A start-state seed drawn from (run seed, update, purpose, index): the search's shared
@@ -547,9 +547,11 @@ class Trainer:
         return summary
 
 
-def train(config: RunConfig, root=None, progress: bool = True) -> RunFolder:
+def train(config: RunConfig, root=None, progress: bool = True, fitness_workers=1) -> RunFolder:
     """Train ``config`` into the store under ``root``: skip a complete run, resume a partial
-    one, refuse a folder that does not hold this configuration."""
+    one, refuse a folder that does not hold this configuration. ``fitness_workers`` processes
+    evaluate the GA's candidates (the same results as one; ``fitness.FitnessEvaluator``)."""
+    FitnessEvaluator.check_workers(config, fitness_workers)
     folder = RunFolder(root, config.run_id)
     if folder.exists:
         folder.check_config(config.to_dict())
@@ -557,10 +559,16 @@ def train(config: RunConfig, root=None, progress: bool = True) -> RunFolder:
             return folder
     else:
         folder.create(config.to_dict(), config.profile, config.seed)
-    trainer = Trainer(config, folder, progress)
+    trainer = Trainer(config, folder, progress, fitness_workers)
     try:
         trainer.restore()
         folder.update_provenance(status="running", error=None)
+        learner = type(trainer.model)
+        folder.record_session(
+            from_step=trainer.model.num_timesteps,
+            learner=f"{learner.__module__}.{learner.__qualname__}",
+            fitness_workers=fitness_workers,
+        )
         trainer.run()
     except Exception as e:
         folder.update_provenance(status="failed", error=f"{type(e).__name__}: {e}")

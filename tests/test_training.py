@@ -8,6 +8,7 @@ import sys
 import time
 
 import numpy as np
+import pandas as pd
 import pytest
 import torch
 
@@ -93,11 +94,15 @@ def test_a_killed_run_resumes_and_matches_an_uninterrupted_one(tmp_path):
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
     assert not folder.complete and folder.latest_checkpoint() is not None
+    killed_at = json.loads((folder.latest_checkpoint() / "state.json").read_text())["num_timesteps"]
     resumed = train(config, root=root, progress=False)
     assert resumed.complete
     assert resumed.episodes().equals(reference.episodes())
     assert resumed.candidates().equals(reference.candidates())
     assert resumed.summary()["replay_buffer_size"] == reference.summary()["replay_buffer_size"]
+    sessions = resumed.provenance()["sessions"]
+    assert [s["from_step"] for s in sessions] == [0, killed_at]
+    assert {s["learner"] for s in sessions} == {"evogait.sac.FastSAC"}
 
 
 def test_a_complete_run_is_skipped(tmp_path):
@@ -162,12 +167,32 @@ def test_common_random_numbers_give_identical_fitness(tmp_path):
     """``paired``: the same start seed gives the same fitness, another seed another start."""
     trainer = _trainer_before_first_update(tmp_path)
     v = trainer.reference.parameter_vector
-    first, n = trainer.evaluate_candidate(v, start_seed=7)
-    again, m = trainer.evaluate_candidate(v, start_seed=7)
-    other, _ = trainer.evaluate_candidate(v, start_seed=8)
-    assert (first, n) == (again, m)
-    assert other != first
+    policy = trainer._fitness_policy()
+    first, again, other = trainer.fitness.evaluate(trainer.model, [(v, 7), (v, 7), (v, 8)], policy)
+    assert (first.fitness, first.steps) == (again.fitness, again.steps)
+    np.testing.assert_array_equal(first.observations, again.observations)
+    assert other.fitness != first.fitness
     trainer.close()
+
+
+def test_fitness_on_two_workers_equals_fitness_in_process(tmp_path):
+    """Parallel fitness episodes change nothing: every candidate's fitness, the replay buffer's
+    transitions (through the weights SAC learns from them) and the accepted references."""
+    config = make_run_config(2, "flat", 0, "smoke")
+    serial = train(config, root=tmp_path / "serial", progress=False)
+    parallel = train(config, root=tmp_path / "parallel", progress=False, fitness_workers=2)
+    pd.testing.assert_frame_equal(serial.candidates(), parallel.candidates())
+    assert serial.references() == parallel.references()
+    a, b = (torch.load(f.file(RunFolder.POLICY), weights_only=True) for f in (serial, parallel))
+    for name in a:
+        torch.testing.assert_close(a[name], b[name], rtol=0, atol=0)
+
+
+def test_the_paper_rule_refuses_parallel_fitness(tmp_path):
+    config = make_run_config(2, "flat", 0, "smoke", selection="paper")
+    with pytest.raises(ValueError, match="need the 'paired' selection rule"):
+        train(config, root=tmp_path, progress=False, fitness_workers=2)
+    assert list_runs(tmp_path).empty, "refused before any folder is made"
 
 
 def test_paired_updates_log_their_decision_and_margin(tmp_path):

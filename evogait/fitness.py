@@ -1,0 +1,180 @@
+"""Algorithm 2's fitness episodes: a candidate reference driven by the frozen policy for
+N_EC_step steps, its total reward the candidate's fitness and its transitions SAC's.
+
+``FitnessEvaluator`` runs a list of candidates either in the trainer's own process or, with
+``workers > 1``, on worker processes that each hold their own simulator and a copy of the
+frozen actor (its weights sent once per reference update). Under the ``paired`` selection rule
+an episode depends only on the actor, the candidate and its start seed, so both ways give the
+same fitness and the same transitions, returned in candidate order for the replay buffer.
+The paper's rule samples every action from the trainer's random stream and is evaluated in the
+trainer's process only.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import tempfile
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from stable_baselines3.common.buffers import ReplayBuffer
+from stable_baselines3.common.vec_env import DummyVecEnv
+
+from .env import QuadrupedEnv
+from .experiments import RunConfig
+from .reference import ReferenceGenerator
+
+Policy = Callable[[np.ndarray], np.ndarray]
+"""Observation to action, for one environment."""
+
+
+@dataclass
+class FitnessEpisode:
+    """One candidate's episode: its fitness and every transition, in order."""
+
+    fitness: float
+    observations: np.ndarray
+    next_observations: np.ndarray
+    actions: np.ndarray
+    rewards: np.ndarray
+    terminated: np.ndarray
+    truncated: np.ndarray
+
+    @property
+    def steps(self) -> int:
+        return len(self.rewards)
+
+    def add_to(self, buffer: ReplayBuffer) -> None:
+        """Append the transitions to SAC's replay buffer as the training loop would."""
+        for t in range(self.steps):
+            done = bool(self.terminated[t] or self.truncated[t])
+            buffer.add(
+                self.observations[t][None],
+                self.next_observations[t][None],
+                self.actions[t][None],
+                self.rewards[t : t + 1],
+                np.array([done]),
+                [{"TimeLimit.truncated": bool(self.truncated[t] and not self.terminated[t])}],
+            )
+
+
+def run_episode(
+    env: QuadrupedEnv, reference: ReferenceGenerator, policy: Policy, start_seed: int | None
+) -> FitnessEpisode:
+    """Algorithm 2, lines 3-9: reset (from ``start_seed``'s start state when given), then act
+    until the episode ends; the fitness is the sum of the rewards."""
+    env.set_reference(reference)
+    obs, _ = env.reset(seed=start_seed)
+    rows: list[tuple[Any, ...]] = []
+    while True:
+        action = policy(obs)
+        next_obs, reward, terminated, truncated, _ = env.step(action)
+        rows.append((obs, next_obs, action, reward, terminated, truncated))
+        obs = next_obs
+        if terminated or truncated:
+            break
+    columns = list(zip(*rows, strict=True))
+    rewards = np.array(columns[3], dtype=float)
+    return FitnessEpisode(
+        fitness=float(sum(columns[3])),
+        observations=np.array(columns[0]),
+        next_observations=np.array(columns[1]),
+        actions=np.array(columns[2]),
+        rewards=rewards,
+        terminated=np.array(columns[4], dtype=bool),
+        truncated=np.array(columns[5], dtype=bool),
+    )
+
+
+Candidate = tuple[np.ndarray, int | None]
+"""A candidate's reference parameters v_a and its start seed."""
+
+
+class FitnessEvaluator:
+    """Evaluates candidates for one run: in this process (``workers == 1``), or on ``workers``
+    processes with identical results (paired rule only)."""
+
+    def __init__(self, config: RunConfig, env: QuadrupedEnv, base: ReferenceGenerator, workers=1):
+        self.check_workers(config, workers)
+        self.env, self.base, self.workers = env, base, workers
+        self._pool: ProcessPoolExecutor | None = None
+        self._scratch: tempfile.TemporaryDirectory | None = None
+        self._actor_file: Path | None = None
+        self._version = 0
+        if workers > 1:
+            self._scratch = tempfile.TemporaryDirectory(prefix="evogait-fitness-")
+            self._actor_file = Path(self._scratch.name) / "actor.pt"
+            self._pool = ProcessPoolExecutor(
+                workers,
+                mp_context=multiprocessing.get_context("spawn"),
+                initializer=_start_worker,
+                initargs=(config,),
+            )
+
+    @staticmethod
+    def check_workers(config: RunConfig, workers: int) -> None:
+        """Refuse a number of workers that cannot give the serial result."""
+        if workers < 1:
+            raise ValueError(f"fitness workers must be at least 1, got {workers}")
+        if workers > 1 and (config.update is None or config.update.selection != "paired"):
+            raise ValueError(
+                "parallel fitness episodes need the 'paired' selection rule (and a group that "
+                "updates its reference): the 'paper' rule draws every candidate's actions from "
+                "the trainer's one random stream"
+            )
+
+    def evaluate(self, model, candidates: Sequence[Candidate], policy: Policy) -> list:
+        """Every candidate's ``FitnessEpisode``, in order. ``policy`` acts in this process;
+        workers act with a copy of ``model``'s actor (the same deterministic action)."""
+        if self._pool is None:
+            return [
+                run_episode(self.env, self.base.with_parameters(p), policy, seed)
+                for p, seed in candidates
+            ]
+        assert self._actor_file is not None
+        self._version += 1
+        torch.save(model.actor.state_dict(), self._actor_file)
+        tasks = [(str(self._actor_file), self._version, p, seed) for p, seed in candidates]
+        return list(self._pool.map(_evaluate_in_worker, tasks))
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(cancel_futures=True)
+            self._pool = None
+        if self._scratch is not None:
+            self._scratch.cleanup()
+            self._scratch = None
+
+
+# -- worker processes ---------------------------------------------------------------------------
+_WORKER: dict[str, Any] = {}
+
+
+def _start_worker(config: RunConfig) -> None:
+    """A worker's simulator and frozen actor (one torch thread, as the trainer's)."""
+    from .training import base_reference, fitness_env_config, make_model
+
+    torch.set_num_threads(config.torch_threads)
+    base = base_reference(config)
+    env = QuadrupedEnv(fitness_env_config(config), base)
+    model = make_model(config, DummyVecEnv([lambda: env]), buffer_size=1)
+    _WORKER.update(env=env, base=base, model=model, version=None)
+
+
+def _evaluate_in_worker(task: tuple[str, int, np.ndarray, int | None]) -> FitnessEpisode:
+    actor_file, version, parameters, start_seed = task
+    model = _WORKER["model"]
+    if _WORKER["version"] != version:
+        model.actor.load_state_dict(torch.load(actor_file, weights_only=True))
+        _WORKER["version"] = version
+
+    def policy(obs: np.ndarray) -> np.ndarray:
+        return model.predict(obs, deterministic=True)[0]
+
+    reference = _WORKER["base"].with_parameters(parameters)
+    return run_episode(_WORKER["env"], reference, policy, start_seed)

@@ -1,0 +1,271 @@
+"""Soft actor-critic as stable-baselines3 computes it (Algorithm 3's learner, Table 4), with the
+same gradient update written out by hand.
+
+``FastSAC`` is a subclass of stable-baselines3's ``SAC``: its replay buffer, policies, action
+sampling, callbacks, optimizers and state dicts are SB3's; only ``train()`` differs, and only in
+how it computes SB3's losses' gradients:
+
+- forward and backward passes of the MLPs are explicit matrix products on SB3's parameters
+  (``_Mlp``), without autograd's graph, distribution objects or argument validation;
+- the squashed Gaussian's log-density gradient is taken in closed form (Haarnoja et al. 2018,
+  Appendix C): for u = μ + σ·ε, ∂/∂μ of the Gaussian term cancels and ∂/∂log σ = -1;
+- the actor's loss is differentiated through the critics without their weight gradients (SB3
+  computes them and then zeroes them), and only through the critic that is the minimum;
+- Adam is torch's fused kernel of the same rule (``FusedAdam``), and the soft target update is
+  SB3's two in-place operations on all weights at once (bit-identical to SB3's loop).
+
+Random numbers are drawn in SB3's order (the replay sample from numpy's generator, then the
+actor's noise ε for the batch, then for the next states, each as ``Normal.rsample`` draws it),
+so from the same weights, buffer and seeds the parameters after hundreds of updates agree with
+SB3's within float rounding (``tests/test_sac.py``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, cast
+
+import torch
+from stable_baselines3 import SAC
+from stable_baselines3.common.torch_layers import FlattenExtractor
+from stable_baselines3.sac.policies import LOG_STD_MAX, LOG_STD_MIN
+from torch import nn
+
+_HALF_LOG_2PI = math.log(math.sqrt(2 * math.pi))
+_tanh_backward = torch.ops.aten.tanh_backward
+"""grad · (1 - y²) for y = tanh(z), one fused kernel."""
+_relu_backward = torch.ops.aten.threshold_backward
+
+
+class _Mlp:
+    """An SB3 ``create_mlp`` network (linear layers, tanh or ReLU between them) evaluated and
+    differentiated by hand on the module's own parameters."""
+
+    def __init__(self, *nets: nn.Module):
+        self.layers: list[nn.Linear] = []
+        kinds = set()
+        for net in nets:
+            for module in net.modules():
+                if isinstance(module, nn.Linear):
+                    self.layers.append(module)
+                elif isinstance(module, nn.Tanh | nn.ReLU):
+                    kinds.add(type(module))
+                elif not isinstance(module, nn.Sequential):
+                    raise ValueError(f"no hand-written gradient for {type(module).__name__}")
+        if len(kinds) > 1:
+            raise ValueError(f"one activation expected, found {kinds}")
+        self.tanh = kinds == {nn.Tanh}
+
+    def forward(self, x: torch.Tensor, last_activated: bool = False) -> list[torch.Tensor]:
+        """Every layer's output, the input first; hidden layers are activated, the last one only
+        when ``last_activated`` (the actor's trunk ends in an activation)."""
+        outputs = [x]
+        for k, layer in enumerate(self.layers):
+            z = torch.addmm(layer.bias, outputs[-1], layer.weight.t())
+            if k < len(self.layers) - 1 or last_activated:
+                z = torch.tanh_(z) if self.tanh else torch.relu_(z)
+            outputs.append(z)
+        return outputs
+
+    def backward(
+        self,
+        outputs: list[torch.Tensor],
+        grad: torch.Tensor,
+        last_activated: bool = False,
+        weights: bool = True,
+        input_grad: bool = False,
+    ) -> torch.Tensor | None:
+        """Back-propagate ``grad`` (of the last output); with ``weights`` add each parameter's
+        gradient to its ``.grad``. Returns the input's gradient when ``input_grad``."""
+        for k in range(len(self.layers) - 1, -1, -1):
+            layer = self.layers[k]
+            if k < len(self.layers) - 1 or last_activated:
+                y = outputs[k + 1]
+                grad = _tanh_backward(grad, y) if self.tanh else _relu_backward(grad, y, 0)
+            if weights:
+                _accumulate(layer.weight, grad.t() @ outputs[k])
+                _accumulate(layer.bias, grad.sum(0))
+            if k == 0 and not input_grad:
+                return None
+            grad = grad @ layer.weight
+        return grad
+
+
+def _accumulate(parameter: torch.Tensor, grad: torch.Tensor) -> None:
+    if parameter.grad is None:
+        parameter.grad = grad
+    else:
+        parameter.grad += grad
+
+
+@dataclass
+class _ActorPass:
+    """The actor's forward pass over states then next states, kept for its backward pass."""
+
+    trunk: list[torch.Tensor]
+    raw_log_std: torch.Tensor
+    std: torch.Tensor
+    eps: torch.Tensor
+    action: torch.Tensor
+    log_prob: torch.Tensor
+
+
+class FusedAdam(torch.optim.Adam):
+    """torch's Adam on its fused kernel, also after loading a state saved by an unfused Adam
+    (whose parameter groups would otherwise switch it back)."""
+
+    def __init__(self, params: Any, **kwargs: Any):
+        super().__init__(params, **{**kwargs, "fused": True, "foreach": None})
+
+    def load_state_dict(self, state_dict: dict[str, Any]) -> None:
+        super().load_state_dict(state_dict)
+        for group in self.param_groups:
+            group.update(fused=True, foreach=None)
+
+
+class FastSAC(SAC):
+    """stable-baselines3's SAC whose ``train()`` computes SB3's update by hand (see the module
+    docstring)."""
+
+    def __init__(self, policy: Any, env: Any, **kwargs: Any):
+        policy_kwargs = {**(kwargs.pop("policy_kwargs", None) or {}), "optimizer_class": FusedAdam}
+        super().__init__(policy, env, policy_kwargs=policy_kwargs, **kwargs)
+
+    def _setup_model(self) -> None:
+        super()._setup_model()
+        if self.use_sde:
+            raise ValueError("FastSAC does not implement generalised state-dependent exploration")
+        for extractor in (self.actor.features_extractor, self.critic.features_extractor):
+            if not isinstance(extractor, FlattenExtractor):
+                raise ValueError("FastSAC needs flat vector observations")
+        self._trunk = _Mlp(self.actor.latent_pi)
+        self._mean_head = cast(nn.Linear, self.actor.mu)
+        self._log_std_head = cast(nn.Linear, self.actor.log_std)
+        self._critics = [_Mlp(net) for net in self.critic.q_networks]
+        self._targets = [_Mlp(net) for net in self.critic_target.q_networks]
+        self._critic_parameters: list[torch.Tensor] = list(self.critic.parameters())
+        self._target_parameters: list[torch.Tensor] = list(self.critic_target.parameters())
+
+    # -- the actor: squashed Gaussian (SB3's SquashedDiagGaussianDistribution) -----------------
+    def _act(self, obs: torch.Tensor, next_obs: torch.Tensor) -> _ActorPass:
+        """Reparameterised actions a = tanh(μ + σ·ε) and their log-densities for the states and
+        the next states in one pass (the actor does not change in between), ε drawn for the
+        states first, as SB3 does; with what the backward pass needs."""
+        trunk = self._trunk.forward(torch.cat([obs, next_obs]).float(), last_activated=True)
+        h = trunk[-1]
+        mean = torch.addmm(self._mean_head.bias, h, self._mean_head.weight.t())
+        raw_log_std = torch.addmm(self._log_std_head.bias, h, self._log_std_head.weight.t())
+        log_std = torch.clamp(raw_log_std, LOG_STD_MIN, LOG_STD_MAX)
+        std = torch.exp(log_std)
+        half = mean[: len(obs)]
+        eps = torch.cat([torch.empty_like(half).normal_(), torch.empty_like(half).normal_()])
+        u = mean + eps * std
+        action = torch.tanh(u)
+        gaussian = -((u - mean) ** 2) / (2 * std**2) - torch.log(std) - _HALF_LOG_2PI
+        squash = torch.log(1 - action**2 + self.actor.action_dist.epsilon)
+        log_prob = (gaussian.sum(1) - squash.sum(1)).reshape(-1, 1)
+        return _ActorPass(trunk, raw_log_std, std, eps, action, log_prob)
+
+    def _actor_backward(self, act: _ActorPass, grad_action, grad_log_prob) -> None:
+        """Gradient of a loss with ∂/∂a = ``grad_action`` and ∂/∂log π = ``grad_log_prob``
+        (per sample) into the actor's parameters."""
+        n = len(grad_action)
+        a, eps, std = act.action[:n], act.eps[:n], act.std[:n]
+        squash_grad = 2 * a / (1 - a * a + self.actor.action_dist.epsilon)
+        grad_u = _tanh_backward(torch.addcmul(grad_action, squash_grad, grad_log_prob), a)
+        grad_mean = grad_u
+        grad_log_std = torch.addcmul(-grad_log_prob, grad_u, eps * std)
+        raw_log_std = act.raw_log_std[:n]
+        grad_log_std = grad_log_std * ((raw_log_std >= LOG_STD_MIN) & (raw_log_std <= LOG_STD_MAX))
+        trunk = [output[:n] for output in act.trunk]
+        h = trunk[-1]
+        for head, grad in ((self._mean_head, grad_mean), (self._log_std_head, grad_log_std)):
+            _accumulate(head.weight, grad.t() @ h)
+            _accumulate(head.bias, grad.sum(0))
+        grad_h = grad_mean @ self._mean_head.weight + grad_log_std @ self._log_std_head.weight
+        self._trunk.backward(trunk, grad_h, last_activated=True)
+
+    def train(self, gradient_steps: int, batch_size: int = 64) -> None:
+        """SB3's ``SAC.train``: the same losses and random draws, gradients by hand."""
+        self.policy.set_training_mode(True)
+        optimizers = [self.actor.optimizer, self.critic.optimizer]
+        if self.ent_coef_optimizer is not None:
+            optimizers.append(self.ent_coef_optimizer)
+        self._update_learning_rate(optimizers)
+        logged: dict[str, list[torch.Tensor]] = {
+            "ent_coef": [],
+            "actor_loss": [],
+            "critic_loss": [],
+            "ent_coef_loss": [],
+        }
+        with torch.no_grad():
+            for gradient_step in range(gradient_steps):
+                self._gradient_step(batch_size, logged)
+                if gradient_step % self.target_update_interval == 0:
+                    torch._foreach_mul_(self._target_parameters, 1 - self.tau)
+                    torch._foreach_add_(
+                        self._target_parameters, self._critic_parameters, alpha=self.tau
+                    )
+                    for stat, stat_target in zip(
+                        self.batch_norm_stats, self.batch_norm_stats_target, strict=True
+                    ):
+                        stat_target.copy_(stat)
+        self._n_updates += gradient_steps
+        self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
+        for key, values in logged.items():
+            if values:
+                self.logger.record(f"train/{key}", torch.stack(values).mean().item())
+
+    def _gradient_step(self, batch_size: int, logged: dict[str, list[torch.Tensor]]) -> None:
+        data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
+        discounts = data.discounts if data.discounts is not None else self.gamma
+        n = len(data.rewards)
+        act = self._act(data.observations, data.next_observations)
+        action, next_action = act.action[:n], act.action[n:]
+        log_prob, next_log_prob = act.log_prob[:n], act.log_prob[n:]
+        if self.ent_coef_optimizer is not None and self.log_ent_coef is not None:
+            ent_coef = torch.exp(self.log_ent_coef)
+            assert isinstance(self.target_entropy, float)
+            shifted = log_prob + self.target_entropy
+            logged["ent_coef_loss"].append(-(self.log_ent_coef * shifted).mean())
+            self.ent_coef_optimizer.zero_grad()
+            self.log_ent_coef.grad = -shifted.mean().reshape(1)
+            self.ent_coef_optimizer.step()
+        else:
+            ent_coef = self.ent_coef_tensor
+        logged["ent_coef"].append(ent_coef.reshape(()))
+
+        next_input = torch.cat([data.next_observations.float(), next_action], dim=1)
+        next_q = torch.cat([t.forward(next_input)[-1] for t in self._targets], dim=1)
+        next_q = next_q.min(dim=1, keepdim=True).values - ent_coef * next_log_prob
+        target_q = data.rewards + (1 - data.dones) * discounts * next_q
+
+        # critics: L = 0.5 Σ_i mean (Q_i - y)²
+        critic_input = torch.cat([data.observations.float(), data.actions], dim=1)
+        self.critic.optimizer.zero_grad()
+        critic_loss = torch.zeros(())
+        for critic in self._critics:
+            outputs = critic.forward(critic_input)
+            error = outputs[-1] - target_q
+            critic_loss = critic_loss + 0.5 * (error**2).mean()
+            critic.backward(outputs, error / n)
+        logged["critic_loss"].append(critic_loss)
+        self.critic.optimizer.step()
+
+        # actor: L = mean(α log π(a|s) - min_i Q_i(s, a)), through the updated critics
+        pi_input = torch.cat([data.observations.float(), action], dim=1)
+        pi_outputs = [critic.forward(pi_input) for critic in self._critics]
+        q_pi = torch.cat([outputs[-1] for outputs in pi_outputs], dim=1)
+        min_q, argmin = q_pi.min(dim=1, keepdim=True)
+        logged["actor_loss"].append((ent_coef * log_prob - min_q).mean())
+        grad_input = torch.zeros_like(pi_input)
+        for i, (critic, outputs) in enumerate(zip(self._critics, pi_outputs, strict=True)):
+            grad_q = -(argmin == i).float() / n
+            grad = critic.backward(outputs, grad_q, weights=False, input_grad=True)
+            assert grad is not None
+            grad_input += grad
+        obs_dim = data.observations.shape[1]
+        self.actor.optimizer.zero_grad()
+        self._actor_backward(act, grad_input[:, obs_dim:], ent_coef / n)
+        self.actor.optimizer.step()

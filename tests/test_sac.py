@@ -1,0 +1,103 @@
+"""``FastSAC`` computes stable-baselines3's SAC update: same weights after hundreds of updates."""
+
+import copy
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+from gymnasium import spaces
+from stable_baselines3 import SAC
+from stable_baselines3.common.vec_env import DummyVecEnv
+
+from evogait.sac import FastSAC
+
+UPDATES = 300
+TOLERANCE = dict(rtol=1e-4, atol=5e-5)
+"""Float rounding only: batched products and fused Adam sum in another order (observed
+differences after 300 updates: ~1e-5 on weights of magnitude ~0.2)."""
+
+
+class _Spaces(gym.Env):
+    """A 49-D observation, 12-D action environment that is never stepped."""
+
+    observation_space = spaces.Box(-10.0, 10.0, (49,), dtype=np.float32)
+    action_space = spaces.Box(-1.0, 1.0, (12,), dtype=np.float32)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        return np.zeros(49, dtype=np.float32), {}
+
+
+def _model(cls, ent_coef="auto"):
+    model = cls(
+        "MlpPolicy",
+        DummyVecEnv([_Spaces]),
+        buffer_size=2_000,
+        batch_size=256,
+        learning_starts=0,
+        ent_coef=ent_coef,
+        policy_kwargs=dict(net_arch=[256, 256], activation_fn=torch.nn.Tanh),
+        seed=0,
+        device="cpu",
+    )
+    buffer, rng = model.replay_buffer, np.random.default_rng(0)
+    buffer.observations[:] = rng.normal(size=buffer.observations.shape)
+    buffer.next_observations[:] = rng.normal(size=buffer.next_observations.shape)
+    buffer.actions[:] = rng.uniform(-1, 1, buffer.actions.shape)
+    buffer.rewards[:] = rng.normal(size=buffer.rewards.shape)
+    buffer.dones[:] = (np.arange(buffer.buffer_size) % 50 == 49)[:, None]
+    buffer.full = True
+    model._setup_learn(1)
+    return model
+
+
+def _train(model, updates, seed):
+    np.random.seed(seed)  # noqa: NPY002  (SB3 samples the batch from numpy's global generator)
+    torch.manual_seed(seed)
+    model.train(updates, model.batch_size)
+
+
+@pytest.mark.parametrize("ent_coef", [0.2, "auto"])
+def test_fast_sac_resumed_from_sb3_follows_sb3(ent_coef):
+    """From an SB3 state part-way through training (weights, Adam moments, entropy
+    coefficient), the same batches and noise give the same parameters."""
+    torch.set_num_threads(1)
+    reference, fast = _model(SAC, ent_coef), _model(FastSAC, ent_coef)
+    _train(reference, 50, seed=1)
+    start = {k: v.clone() for k, v in reference.policy.state_dict().items()}
+    # as a checkpoint restores them: copies (a loaded optimizer state shares its tensors)
+    fast.policy.load_state_dict(copy.deepcopy(reference.policy.state_dict()))
+    for name in ("actor", "critic"):
+        saved = copy.deepcopy(getattr(reference, name).optimizer.state_dict())
+        getattr(fast, name).optimizer.load_state_dict(saved)
+        assert all(g["fused"] for g in getattr(fast, name).optimizer.param_groups)
+    if ent_coef == "auto":
+        with torch.no_grad():
+            fast.log_ent_coef.copy_(reference.log_ent_coef)
+        saved = copy.deepcopy(reference.ent_coef_optimizer.state_dict())
+        fast.ent_coef_optimizer.load_state_dict(saved)
+    for model in (reference, fast):
+        _train(model, UPDATES, seed=2)
+    expected, actual = reference.policy.state_dict(), fast.policy.state_dict()
+    moved = max((expected[k] - start[k]).abs().max().item() for k in expected)
+    assert moved > 100 * TOLERANCE["atol"], "the updates must move the weights"
+    for name in expected:
+        torch.testing.assert_close(actual[name], expected[name], **TOLERANCE, msg=name)
+    assert fast._n_updates == UPDATES
+    assert fast.logger.name_to_value["train/critic_loss"] == pytest.approx(
+        reference.logger.name_to_value["train/critic_loss"], rel=1e-3
+    )
+
+
+def test_the_target_critic_follows_the_critic_by_polyak_averaging():
+    torch.set_num_threads(1)
+    fast = _model(FastSAC, 0.2)
+    _train(fast, 20, seed=3)
+    critic, target = fast.critic.state_dict(), fast.critic_target.state_dict()
+    before = {k: v.clone() for k, v in target.items()}
+    _train(fast, 1, seed=4)
+    for name, value in fast.critic_target.state_dict().items():
+        expected = (1 - fast.tau) * before[name] + fast.tau * fast.critic.state_dict()[name]
+        torch.testing.assert_close(value, expected, rtol=0, atol=1e-7)
+    assert set(critic) == set(target)
