@@ -35,8 +35,8 @@ test: $(STAMP) ## what CI runs: fast unit tests, every notebook under nbval, a s
 test-all: $(STAMP) ## every test, the slow ones included
 	$(PY) -m pytest -q
 
-reproduce: $(STAMP) ## the study: PROFILE=smoke|quick|paper SEEDS="0 1 2" ONLY="g2-flat ..."
-	$(PY) -m evogait reproduce --profile $(PROFILE) --seeds $(SEEDS) $(if $(ONLY),--only $(ONLY))
+reproduce: $(STAMP) ## the study: PROFILE=smoke|quick|paper SEEDS="0 1 2" ONLY="g2-flat ..." WORKERS=n
+	$(PY) -m evogait reproduce --profile $(PROFILE) --seeds $(SEEDS) $(if $(ONLY),--only $(ONLY)) $(if $(WORKERS),--workers $(WORKERS))
 
 bench: $(STAMP) ## print speed ratios measured side by side
 	$(PY) benchmarks/bench.py

@@ -133,6 +133,12 @@ def main(argv: list[str] | None = None) -> int:
     p_repro.add_argument("--seeds", type=SEED, nargs="+", default=[0], help="seeds of the grid")
     p_repro.add_argument("--only", nargs="*", default=[], help="run-id substrings to select")
     p_repro.add_argument("--no-analysis", action="store_true", help="train only")
+    p_repro.add_argument(
+        "--workers",
+        type=WORKERS,
+        default=None,
+        help="training runs at a time (default: one per core)",
+    )
     p_repro.add_argument("--results", default=None, help="results store root (default: results/)")
     args = parser.parse_args(argv)
 
@@ -145,7 +151,14 @@ def main(argv: list[str] | None = None) -> int:
         elif args.command == "reproduce":
             from .pipeline import reproduce
 
-            reproduce(args.profile, args.seeds, args.results, args.only, not args.no_analysis)
+            reproduce(
+                args.profile,
+                args.seeds,
+                args.results,
+                args.only,
+                not args.no_analysis,
+                args.workers,
+            )
         elif args.command == "runs":
             from .store import list_runs
 

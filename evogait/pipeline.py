@@ -2,7 +2,9 @@
 
 Each run of ``experiments.study_grid`` is trained by executing ``notebooks/01_train.ipynb`` with
 its parameters in a papermill process of its own (execution timeout, output logged to
-``results/logs/``); a complete run is skipped, an interrupted one resumes from its checkpoint.
+``results/logs/``), ``workers`` of them at a time (one per core by default); a complete run is
+skipped, an interrupted one resumes from its checkpoint, and one that another process is
+training (its folder's training lock, ``store.RunFolder.training_lock``) is left to it.
 A run complete in the store but without its rendered notebook (trained from the command line) is
 only rendered. The analysis notebooks then render from the store alone into
 ``results/notebooks/``; one whose inputs (its source and parameters, the library's code, the
@@ -17,12 +19,22 @@ import json
 import os
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Iterable
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from .experiments import PROFILES, RunConfig, study_grid
-from .store import REPO_ROOT, RunFolder, read_json, results_root, write_json
+from .store import (
+    LOCK_LENT_BY_ENV_VAR,
+    REPO_ROOT,
+    RunFolder,
+    RunLockedError,
+    read_json,
+    results_root,
+    write_json,
+)
 
 NOTEBOOKS = REPO_ROOT / "notebooks"
 TRAINING_NOTEBOOK = "01_train.ipynb"
@@ -58,8 +70,11 @@ def run_parameters(config: RunConfig, root: Path) -> dict:
     }
 
 
-def execute_notebook(name: str, output: Path, parameters: dict, timeout_s: int, log: Path) -> None:
-    """One papermill process for one notebook; its output goes to ``log``; failure raises."""
+def execute_notebook(
+    name: str, output: Path, parameters: dict, timeout_s: int, log: Path, env: dict | None = None
+) -> None:
+    """One papermill process for one notebook (with ``env`` added to its environment); its
+    output goes to ``log``; failure raises."""
     output.parent.mkdir(parents=True, exist_ok=True)
     log.parent.mkdir(parents=True, exist_ok=True)
     command = [
@@ -80,7 +95,13 @@ def execute_notebook(name: str, output: Path, parameters: dict, timeout_s: int, 
     for key, value in parameters.items():
         command += ["-p", key, str(value)] if not isinstance(value, str) else ["-r", key, value]
     with open(log, "w") as f:
-        done = subprocess.run(command, stdout=f, stderr=subprocess.STDOUT, cwd=REPO_ROOT)
+        done = subprocess.run(
+            command,
+            stdout=f,
+            stderr=subprocess.STDOUT,
+            cwd=REPO_ROOT,
+            env={**os.environ, **(env or {})},
+        )
     if done.returncode != 0:
         raise RuntimeError(f"notebook {name} failed (exit {done.returncode}); see {log}")
 
@@ -116,38 +137,66 @@ def reproduce(
     root=None,
     only: Iterable[str] = (),
     analysis: bool = True,
+    workers: int | None = None,
 ) -> None:
-    """Train what the grid still lacks, then render the analysis notebooks."""
+    """Train what the grid still lacks on ``workers`` processes at a time (default: one per
+    core), then render the analysis notebooks. A failed run does not stop the others; the
+    failures are reported together at the end of the training phase."""
     if profile not in PROFILES:
         raise ValueError(f"unknown profile {profile!r}; choose one of {sorted(PROFILES)}")
+    workers = workers or os.cpu_count() or 1
+    if workers < 1:
+        raise ValueError(f"workers must be at least 1, got {workers}")
     seeds = tuple(seeds)
     root = results_root(root).resolve()
     grid = _select(study_grid(profile, seeds), only)
     started = time.perf_counter()
-    for i, config in enumerate(grid, 1):
+    printing = threading.Lock()
+
+    def say(text: str) -> None:
+        with printing:
+            print(f"{text} ({time.perf_counter() - started:.0f} s elapsed)", flush=True)
+
+    def run(i: int, config: RunConfig) -> str | None:
         folder = RunFolder(root, config.run_id)
         rendered = root / "notebooks" / "runs" / f"{config.run_id}.ipynb"
         head = f"[{i}/{len(grid)}] {config.run_id}"
         if folder.complete and rendered.exists():
-            print(f"{head}: complete, skipped", flush=True)
-            continue
-        action = (
-            "rendering"
-            if folder.complete
-            else ("resuming" if folder.latest_checkpoint() is not None else "training")
-        )
-        log = root / "logs" / f"{config.run_id}.log"
-        print(
-            f"{head}: {action} ({time.perf_counter() - started:.0f} s elapsed; progress in {log})",
-            flush=True,
-        )
-        execute_notebook(
-            TRAINING_NOTEBOOK,
-            rendered,
-            run_parameters(config, root),
-            TRAINING_TIMEOUT_S[profile],
-            log,
-        )
+            say(f"{head}: complete, skipped")
+            return None
+        try:
+            with folder.training_lock():
+                if folder.complete and rendered.exists():  # finished by the lock's last holder
+                    say(f"{head}: complete, skipped")
+                    return None
+                action = (
+                    "rendering"
+                    if folder.complete
+                    else ("resuming" if folder.latest_checkpoint() is not None else "training")
+                )
+                log = root / "logs" / f"{config.run_id}.log"
+                say(f"{head}: {action} (progress in {log})")
+                execute_notebook(
+                    TRAINING_NOTEBOOK,
+                    rendered,
+                    run_parameters(config, root),
+                    TRAINING_TIMEOUT_S[profile],
+                    log,
+                    env={LOCK_LENT_BY_ENV_VAR: str(os.getpid())},
+                )
+        except RunLockedError as e:
+            say(f"{head}: left to the process that trains it ({e})")
+            return None
+        except RuntimeError as e:
+            say(f"{head}: failed")
+            return f"{config.run_id}: {e}"
+        say(f"{head}: done")
+        return None
+
+    with ThreadPoolExecutor(workers) as pool:
+        failures = [f for f in pool.map(run, range(1, len(grid) + 1), grid) if f is not None]
+    if failures:
+        raise RuntimeError(f"{len(failures)} run(s) failed:\n  " + "\n  ".join(failures))
     if not analysis:
         return
     common = {

@@ -15,10 +15,13 @@ import json
 import os
 import platform
 import shutil
+import socket
 import subprocess
 import sys
 import tempfile
-from collections.abc import Callable
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from importlib import metadata
 from pathlib import Path
 from typing import Any
@@ -32,6 +35,19 @@ RESULTS_ENV_VAR = "EVOGAIT_RESULTS"
 
 class CorruptRunError(RuntimeError):
     """A run folder that cannot be trusted; it is reported, never reused or deleted."""
+
+
+class RunLockedError(RuntimeError):
+    """The run is being trained by another live process."""
+
+
+LOCK_LENT_BY_ENV_VAR = "EVOGAIT_LOCK_LENT_BY"
+"""The process id that holds a run's lock on behalf of this process (``make reproduce`` takes
+a run's lock, then launches the notebook that trains it)."""
+LOCK_STALE_AFTER_S = 3 * 3600
+"""A lock held from another machine counts as abandoned when its holder has not checkpointed
+(which refreshes it) for this long; on this machine a lock is abandoned when its process is
+gone."""
 
 
 def results_root(root: str | Path | None = None) -> Path:
@@ -162,6 +178,8 @@ class RunFolder:
     def __init__(self, root: str | Path | None, run_id: str):
         self.run_id = run_id
         self.path = results_root(root) / "runs" / run_id
+        self.lock_path = results_root(root) / "locks" / f"{run_id}.lock"
+        """The run's training lock (outside its folder, which may not exist yet)."""
 
     def file(self, name: str) -> Path:
         return self.path / name
@@ -257,9 +275,88 @@ class RunFolder:
                 return folder
         return None
 
+    @contextmanager
+    def training_lock(self) -> Iterator[None]:
+        """Held while this process trains the run, so that no two processes (on this machine
+        or sharing the store from others) train it at once. A lock left by a crashed holder is
+        detected (``lock_holder``) and taken over, never waited on."""
+        path = self.lock_path
+        path.parent.mkdir(parents=True, exist_ok=True)
+        holder = self.lock_holder()
+        lender = os.environ.get(LOCK_LENT_BY_ENV_VAR)
+        if holder is not None and lender and holder == {**holder, **_lock_owner(int(lender))}:
+            yield  # held for this process by the one that launched it
+            return
+        me = {**_lock_owner(os.getpid()), "since": time.time()}
+        for _ in range(2):
+            try:
+                fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+            except FileExistsError:
+                holder = self.lock_holder()
+                if holder is not None:
+                    raise RunLockedError(
+                        f"run {self.run_id} is being trained by process {holder.get('pid')} on "
+                        f"{holder.get('host')}; if that process is gone, delete {path}"
+                    ) from None
+                path.unlink(missing_ok=True)  # abandoned by a crashed holder
+                continue
+            with os.fdopen(fd, "w") as f:
+                json.dump(me, f)
+            break
+        else:
+            raise RunLockedError(f"run {self.run_id}: another process took {path} first")
+        try:
+            yield
+        finally:
+            path.unlink(missing_ok=True)
+
+    def refresh_lock(self) -> None:
+        """Mark the lock as still held (at every checkpoint)."""
+        if self.lock_path.exists():
+            os.utime(self.lock_path)
+
+    def lock_holder(self) -> dict[str, Any] | None:
+        """Who holds the training lock, or None when nobody does or the holder is gone: a
+        process of this machine that no longer exists, or another machine's holder silent for
+        ``LOCK_STALE_AFTER_S``."""
+        path = self.lock_path
+        try:
+            holder = json.loads(path.read_text())
+            age_s = time.time() - path.stat().st_mtime
+        except FileNotFoundError:
+            return None
+        except (OSError, json.JSONDecodeError):
+            return {"host": "?", "pid": "?"} if _recent(path) else None  # being written
+        if holder.get("host") == socket.gethostname():
+            return holder if _process_exists(int(holder.get("pid", -1))) else None
+        return holder if age_s < LOCK_STALE_AFTER_S else None
+
     def remove_checkpoint(self) -> None:
         for name in (self.CHECKPOINT, f"{self.CHECKPOINT}.old", f"{self.CHECKPOINT}.new"):
             shutil.rmtree(self.path / name, ignore_errors=True)
+
+
+def _lock_owner(pid: int) -> dict[str, Any]:
+    return {"host": socket.gethostname(), "pid": pid}
+
+
+def _process_exists(pid: int) -> bool:
+    if pid <= 0:
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def _recent(path: Path, seconds: float = 10.0) -> bool:
+    try:
+        return time.time() - path.stat().st_mtime < seconds
+    except OSError:
+        return False
 
 
 def list_runs(root: str | Path | None = None) -> pd.DataFrame:

@@ -470,6 +470,7 @@ class Trainer:
             write_json(folder / "state.json", _jsonable(state))
 
         self.folder.write_checkpoint(write)
+        self.folder.refresh_lock()
         self.folder.update_provenance(
             steps_done=self.model.num_timesteps, wall_time_s=round(self.wall_time_s, 1)
         )
@@ -559,22 +560,25 @@ def train(config: RunConfig, root=None, progress: bool = True, fitness_workers=1
             return folder
     else:
         folder.create(config.to_dict(), config.profile, config.seed)
-    trainer = Trainer(config, folder, progress, fitness_workers)
-    try:
-        trainer.restore()
-        folder.update_provenance(status="running", error=None)
-        learner = type(trainer.model)
-        folder.record_session(
-            from_step=trainer.model.num_timesteps,
-            learner=f"{learner.__module__}.{learner.__qualname__}",
-            fitness_workers=fitness_workers,
-        )
-        trainer.run()
-    except Exception as e:
-        folder.update_provenance(status="failed", error=f"{type(e).__name__}: {e}")
-        raise
-    finally:
-        trainer.close()
+    with folder.training_lock():
+        if folder.complete:  # finished by the previous holder of the lock
+            return folder
+        trainer = Trainer(config, folder, progress, fitness_workers)
+        try:
+            trainer.restore()
+            folder.update_provenance(status="running", error=None)
+            learner = type(trainer.model)
+            folder.record_session(
+                from_step=trainer.model.num_timesteps,
+                learner=f"{learner.__module__}.{learner.__qualname__}",
+                fitness_workers=fitness_workers,
+            )
+            trainer.run()
+        except Exception as e:
+            folder.update_provenance(status="failed", error=f"{type(e).__name__}: {e}")
+            raise
+        finally:
+            trainer.close()
     return folder
 
 

@@ -1,5 +1,8 @@
 """`make reproduce`: the grid through papermill, skipping complete runs, clear errors."""
 
+import subprocess
+import sys
+
 import pytest
 
 from evogait import pipeline
@@ -30,6 +33,22 @@ def test_reproduce_trains_through_papermill_then_skips(tmp_path, capsys):
     reproduce("smoke", (0,), tmp_path, only=[config.run_id], analysis=False)
     assert "complete, skipped" in capsys.readouterr().out
     assert folder.file(RunFolder.SUMMARY).stat().st_mtime_ns == stamp  # no training
+
+
+def test_two_concurrent_reproduce_calls_never_train_a_run_twice(tmp_path):
+    """Two ``make reproduce`` processes on one store, each with two workers, share out the runs:
+    each run is trained by exactly one of them (one training session, from step 0)."""
+    ids = [make_run_config(g, "flat", 0, "smoke").run_id for g in (0, 1, 2)]
+    command = [sys.executable, "-m", "evogait", "reproduce", "--profile", "smoke"]
+    command += ["--results", str(tmp_path), "--no-analysis", "--workers", "2", "--only", *ids]
+    calls = [subprocess.Popen(command, stdout=subprocess.PIPE, text=True) for _ in range(2)]
+    outputs = [call.communicate()[0] for call in calls]
+    assert [call.returncode for call in calls] == [0, 0], outputs
+    for run_id in ids:
+        folder = RunFolder(tmp_path, run_id)
+        assert folder.complete, outputs
+        assert [s["from_step"] for s in folder.provenance()["sessions"]] == [0], outputs
+        assert not folder.lock_path.exists()
 
 
 def test_reproduce_rejects_bad_input(tmp_path):

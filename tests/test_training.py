@@ -3,6 +3,7 @@
 import json
 import os
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -13,7 +14,7 @@ import pytest
 import torch
 
 from evogait.experiments import GROUPS, PROFILES, make_run_config
-from evogait.store import CorruptRunError, RunFolder, list_runs
+from evogait.store import CorruptRunError, RunFolder, RunLockedError, list_runs
 from evogait.training import Trainer, UpdatePlan, train
 
 
@@ -103,6 +104,23 @@ def test_a_killed_run_resumes_and_matches_an_uninterrupted_one(tmp_path):
     sessions = resumed.provenance()["sessions"]
     assert [s["from_step"] for s in sessions] == [0, killed_at]
     assert {s["learner"] for s in sessions} == {"evogait.sac.FastSAC"}
+
+
+def test_a_run_being_trained_is_refused_and_an_abandoned_lock_taken_over(tmp_path):
+    config = make_run_config(0, "flat", 0, "smoke")
+    folder = RunFolder(tmp_path, config.run_id)
+    folder.create(config.to_dict(), config.profile, config.seed)
+    with folder.training_lock():
+        assert folder.lock_holder()["pid"] == os.getpid()
+        with pytest.raises(RunLockedError, match=f"being trained by process {os.getpid()}"):
+            train(config, root=tmp_path, progress=False)
+    assert folder.lock_holder() is None and not folder.complete
+    gone = subprocess.Popen([sys.executable, "-c", "pass"])
+    gone.wait()
+    holder = {"host": socket.gethostname(), "pid": gone.pid, "since": 0}
+    folder.lock_path.write_text(json.dumps(holder))
+    assert folder.lock_holder() is None, "a lock whose process is gone is abandoned"
+    assert train(config, root=tmp_path, progress=False).complete
 
 
 def test_a_complete_run_is_skipped(tmp_path):
