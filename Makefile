@@ -24,7 +24,7 @@ $(STAMP): environment.lock pyproject.toml
 setup: $(STAMP) ## create .venv from environment.lock
 
 test: $(STAMP) ## what CI runs: fast unit tests, every notebook under nbval, a smoke reproduce and checks of its store
-	$(PY) -m pytest -m "not slow" -q
+	$(PY) -m pytest -m "not slow" -q -n auto
 	@store=$$(mktemp -d) && trap 'rm -rf "$$store"' EXIT && \
 	  echo "notebooks under nbval, store $$store" && \
 	  EVOGAIT_RESULTS=$$store $(PY) -m pytest --nbval-lax -q -p no:cacheprovider notebooks/ && \
@@ -33,7 +33,7 @@ test: $(STAMP) ## what CI runs: fast unit tests, every notebook under nbval, a s
 	  EVOGAIT_SMOKE_STORE=$$store/smoke $(PY) -m pytest -q -p no:cacheprovider tests/test_smoke_store.py
 
 test-all: $(STAMP) ## every test, the slow ones included
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n auto
 
 reproduce: $(STAMP) ## the study: PROFILE=smoke|quick|paper SEEDS="0 1 2" ONLY="g2-flat ..." WORKERS=n
 	$(PY) -m evogait reproduce --profile $(PROFILE) --seeds $(SEEDS) $(if $(ONLY),--only $(ONLY)) $(if $(WORKERS),--workers $(WORKERS))

@@ -137,7 +137,13 @@ def main(argv: list[str] | None = None) -> int:
         "--workers",
         type=WORKERS,
         default=None,
-        help="training runs at a time (default: one per core)",
+        help="training runs at a time on this machine (default: one per core)",
+    )
+    p_repro.add_argument(
+        "--address",
+        default=None,
+        help="train on this Ray cluster instead (default: $RAY_ADDRESS when set); every node "
+        "must see the store at the same path",
     )
     p_repro.add_argument("--results", default=None, help="results store root (default: results/)")
     args = parser.parse_args(argv)
@@ -158,6 +164,7 @@ def main(argv: list[str] | None = None) -> int:
                 args.only,
                 not args.no_analysis,
                 args.workers,
+                args.address,
             )
         elif args.command == "runs":
             from .store import list_runs

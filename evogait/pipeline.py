@@ -131,6 +131,82 @@ def _select(grid: list[RunConfig], only: Iterable[str]) -> list[RunConfig]:
     return chosen
 
 
+class _Progress:
+    """One line per run that starts or ends, with the elapsed time and, once runs have ended,
+    an estimate of the time left (mean time of a trained run × runs left ÷ workers)."""
+
+    def __init__(self, total: int, workers: int):
+        self.total, self.workers = total, workers
+        self.started = time.perf_counter()
+        self.finished = 0
+        self.trained_s: list[float] = []
+        self._lock = threading.Lock()
+
+    def say(self, text: str) -> None:
+        with self._lock:
+            print(f"{text} ({time.perf_counter() - self.started:.0f} s elapsed)", flush=True)
+
+    def finish(self, head: str, outcome: str, trained_s: float | None) -> None:
+        with self._lock:
+            self.finished += 1
+            if trained_s is not None:
+                self.trained_s.append(trained_s)
+            left = self.total - self.finished
+            eta = ""
+            if self.trained_s and left:
+                mean = sum(self.trained_s) / len(self.trained_s)
+                eta = f", about {mean * left / self.workers / 60:.0f} min left"
+            elapsed = time.perf_counter() - self.started
+            print(
+                f"{head}: {outcome} [{self.finished}/{self.total} runs{eta}; "
+                f"{elapsed:.0f} s elapsed]",
+                flush=True,
+            )
+
+
+def train_run(config: RunConfig, root: Path, say=print) -> tuple[str, float | None]:
+    """Train (or resume, or only render) one run of the grid through its notebook, under the
+    run's training lock, which the notebook's kernel borrows. Returns the outcome ("complete,
+    skipped", "done", "left to ...", or "failed: ...") and the seconds it trained."""
+    folder = RunFolder(root, config.run_id)
+    rendered = root / "notebooks" / "runs" / f"{config.run_id}.ipynb"
+    if folder.complete and rendered.exists():
+        return "complete, skipped", None
+    try:
+        with folder.training_lock():
+            if folder.complete and rendered.exists():  # finished by the lock's last holder
+                return "complete, skipped", None
+            action = (
+                "rendering"
+                if folder.complete
+                else ("resuming" if folder.latest_checkpoint() is not None else "training")
+            )
+            log = root / "logs" / f"{config.run_id}.log"
+            say(f"{config.run_id}: {action} (progress in {log})")
+            start = time.perf_counter()
+            execute_notebook(
+                TRAINING_NOTEBOOK,
+                rendered,
+                run_parameters(config, root),
+                TRAINING_TIMEOUT_S[config.profile],
+                log,
+                env={LOCK_LENT_BY_ENV_VAR: str(os.getpid())},
+            )
+    except RunLockedError as e:
+        return f"left to the process that trains it ({e})", None
+    except RuntimeError as e:
+        return f"failed: {e}", None
+    return "done", time.perf_counter() - start
+
+
+def _train_on_ray(config: RunConfig, root: str) -> tuple[str, float | None, str]:
+    """A Ray task: ``train_run`` on whichever node runs it; also says which node that was."""
+    import ray
+
+    outcome, seconds = train_run(config, Path(root))
+    return outcome, seconds, ray.get_runtime_context().get_node_id()[:8]
+
+
 def reproduce(
     profile: str,
     seeds: Iterable[int] = (0,),
@@ -138,65 +214,45 @@ def reproduce(
     only: Iterable[str] = (),
     analysis: bool = True,
     workers: int | None = None,
+    address: str | None = None,
 ) -> None:
-    """Train what the grid still lacks on ``workers`` processes at a time (default: one per
-    core), then render the analysis notebooks. A failed run does not stop the others; the
-    failures are reported together at the end of the training phase."""
+    """Train what the grid still lacks, then render the analysis notebooks.
+
+    Runs train ``workers`` at a time on this machine (default: one per core), or, with
+    ``address`` (or ``$RAY_ADDRESS``), as tasks of one CPU each on that Ray cluster, whose nodes
+    must see the store at the same path. A failed run does not stop the others; the failures
+    are reported together at the end of the training phase."""
     if profile not in PROFILES:
         raise ValueError(f"unknown profile {profile!r}; choose one of {sorted(PROFILES)}")
     workers = workers or os.cpu_count() or 1
     if workers < 1:
         raise ValueError(f"workers must be at least 1, got {workers}")
+    address = address or os.environ.get("RAY_ADDRESS")
     seeds = tuple(seeds)
     root = results_root(root).resolve()
     grid = _select(study_grid(profile, seeds), only)
-    started = time.perf_counter()
-    printing = threading.Lock()
+    heads = {c.run_id: f"[{i}/{len(grid)}] {c.run_id}" for i, c in enumerate(grid, 1)}
+    failures: list[str] = []
+    if address:
+        progress = _Progress(len(grid), _ray_workers(address))
+        for run_id, (outcome, seconds, node) in _run_on_ray(grid, root, address):
+            progress.finish(heads[run_id], f"{outcome} (node {node})", seconds)
+            if outcome.startswith("failed"):
+                failures.append(f"{run_id}: {outcome}")
+    else:
+        progress = _Progress(len(grid), workers)
 
-    def say(text: str) -> None:
-        with printing:
-            print(f"{text} ({time.perf_counter() - started:.0f} s elapsed)", flush=True)
+        def one(config: RunConfig) -> None:
+            outcome, seconds = train_run(config, root, progress.say)
+            progress.finish(heads[config.run_id], outcome, seconds)
+            if outcome.startswith("failed"):
+                failures.append(f"{config.run_id}: {outcome}")
 
-    def run(i: int, config: RunConfig) -> str | None:
-        folder = RunFolder(root, config.run_id)
-        rendered = root / "notebooks" / "runs" / f"{config.run_id}.ipynb"
-        head = f"[{i}/{len(grid)}] {config.run_id}"
-        if folder.complete and rendered.exists():
-            say(f"{head}: complete, skipped")
-            return None
-        try:
-            with folder.training_lock():
-                if folder.complete and rendered.exists():  # finished by the lock's last holder
-                    say(f"{head}: complete, skipped")
-                    return None
-                action = (
-                    "rendering"
-                    if folder.complete
-                    else ("resuming" if folder.latest_checkpoint() is not None else "training")
-                )
-                log = root / "logs" / f"{config.run_id}.log"
-                say(f"{head}: {action} (progress in {log})")
-                execute_notebook(
-                    TRAINING_NOTEBOOK,
-                    rendered,
-                    run_parameters(config, root),
-                    TRAINING_TIMEOUT_S[profile],
-                    log,
-                    env={LOCK_LENT_BY_ENV_VAR: str(os.getpid())},
-                )
-        except RunLockedError as e:
-            say(f"{head}: left to the process that trains it ({e})")
-            return None
-        except RuntimeError as e:
-            say(f"{head}: failed")
-            return f"{config.run_id}: {e}"
-        say(f"{head}: done")
-        return None
-
-    with ThreadPoolExecutor(workers) as pool:
-        failures = [f for f in pool.map(run, range(1, len(grid) + 1), grid) if f is not None]
+        with ThreadPoolExecutor(workers) as pool:
+            list(pool.map(one, grid))
     if failures:
         raise RuntimeError(f"{len(failures)} run(s) failed:\n  " + "\n  ".join(failures))
+    started = progress.started
     if not analysis:
         return
     common = {
@@ -223,6 +279,39 @@ def reproduce(
         rendered_from[name] = chain
         write_json(record, rendered_from)
     print(f"done in {time.perf_counter() - started:.0f} s; results in {root}", flush=True)
+
+
+def _ray():
+    try:
+        import ray
+    except ImportError:
+        raise RuntimeError(
+            "a Ray cluster address was given but Ray is not installed; "
+            "install it (pip install 'ray==<the version in environment.lock>') or drop the address"
+        ) from None
+    return ray
+
+
+def _ray_workers(address: str) -> int:
+    ray = _ray()
+    if not ray.is_initialized():
+        ray.init(address=address, log_to_driver=False)
+    return max(1, int(ray.cluster_resources().get("CPU", 1)))
+
+
+def _run_on_ray(grid: list[RunConfig], root: Path, address: str):
+    """Yield (run id, (outcome, seconds, node)) as the cluster's tasks finish."""
+    ray = _ray()
+    if not ray.is_initialized():
+        ray.init(address=address, log_to_driver=False)
+    task = ray.remote(num_cpus=1)(_train_on_ray)
+    pending = {task.remote(config, str(root)): config.run_id for config in grid}
+    try:
+        while pending:
+            (ready,), _ = ray.wait(list(pending), num_returns=1)
+            yield pending.pop(ready), ray.get(ready)
+    finally:
+        ray.shutdown()
 
 
 def _fingerprint(*parts: str | bytes) -> str:

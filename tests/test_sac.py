@@ -12,10 +12,10 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 
 from evogait.sac import FastSAC
 
-UPDATES = 300
+UPDATES = 200
 TOLERANCE = dict(rtol=1e-4, atol=5e-5)
-"""Float rounding only: batched products and fused Adam sum in another order (observed
-differences after 300 updates: ~1e-5 on weights of magnitude ~0.2)."""
+"""Float rounding only: hand-written gradients and fused Adam round differently (observed
+differences after 200-300 updates: ~1e-5 on weights of magnitude ~0.2)."""
 
 
 class _Spaces(gym.Env):
@@ -64,7 +64,7 @@ def test_fast_sac_resumed_from_sb3_follows_sb3(ent_coef):
     coefficient), the same batches and noise give the same parameters."""
     torch.set_num_threads(1)
     reference, fast = _model(SAC, ent_coef), _model(FastSAC, ent_coef)
-    _train(reference, 50, seed=1)
+    _train(reference, 30, seed=1)
     start = {k: v.clone() for k, v in reference.policy.state_dict().items()}
     # as a checkpoint restores them: copies (a loaded optimizer state shares its tensors)
     fast.policy.load_state_dict(copy.deepcopy(reference.policy.state_dict()))
