@@ -71,10 +71,16 @@ def run_parameters(config: RunConfig, root: Path) -> dict:
 
 
 def execute_notebook(
-    name: str, output: Path, parameters: dict, timeout_s: int, log: Path, env: dict | None = None
+    name: str,
+    output: Path,
+    parameters: dict,
+    timeout_s: int,
+    log: Path,
+    env: dict | None = None,
+    pass_fds: tuple[int, ...] = (),
 ) -> None:
-    """One papermill process for one notebook (with ``env`` added to its environment); its
-    output goes to ``log``; failure raises."""
+    """One papermill process for one notebook (with ``env`` added to its environment and the
+    file descriptors ``pass_fds`` inherited); its output goes to ``log``; failure raises."""
     output.parent.mkdir(parents=True, exist_ok=True)
     log.parent.mkdir(parents=True, exist_ok=True)
     command = [
@@ -101,6 +107,7 @@ def execute_notebook(
             stderr=subprocess.STDOUT,
             cwd=REPO_ROOT,
             env={**os.environ, **(env or {})},
+            pass_fds=pass_fds,
         )
     if done.returncode != 0:
         raise RuntimeError(f"notebook {name} failed (exit {done.returncode}); see {log}")
@@ -164,16 +171,21 @@ class _Progress:
             )
 
 
+LEFT_TO_ANOTHER = "left to the process that trains it"
+
+
 def train_run(config: RunConfig, root: Path, say=print) -> tuple[str, float | None]:
     """Train (or resume, or only render) one run of the grid through its notebook, under the
-    run's training lock, which the notebook's kernel borrows. Returns the outcome ("complete,
-    skipped", "done", "left to ...", or "failed: ...") and the seconds it trained."""
+    run's training lock: papermill inherits the locked descriptor (so the lock lives as long as
+    the process that trains), and the notebook's kernel borrows it. Returns the outcome
+    ("complete, skipped", "done", ``LEFT_TO_ANOTHER`` ..., or "failed: ...") and the seconds it
+    trained."""
     folder = RunFolder(root, config.run_id)
     rendered = root / "notebooks" / "runs" / f"{config.run_id}.ipynb"
     if folder.complete and rendered.exists():
         return "complete, skipped", None
     try:
-        with folder.training_lock():
+        with folder.training_lock() as lock:
             if folder.complete and rendered.exists():  # finished by the lock's last holder
                 return "complete, skipped", None
             action = (
@@ -191,11 +203,12 @@ def train_run(config: RunConfig, root: Path, say=print) -> tuple[str, float | No
                 TRAINING_TIMEOUT_S[config.profile],
                 log,
                 env={LOCK_LENT_BY_ENV_VAR: str(os.getpid())},
+                pass_fds=() if lock is None else (lock,),
             )
     except RunLockedError as e:
-        return f"left to the process that trains it ({e})", None
-    except RuntimeError as e:
-        return f"failed: {e}", None
+        return f"{LEFT_TO_ANOTHER} ({e})", None
+    except Exception as e:  # a run's failure must not stop the others
+        return f"failed: {type(e).__name__}: {e}", None
     return "done", time.perf_counter() - start
 
 
@@ -205,6 +218,13 @@ def _train_on_ray(config: RunConfig, root: str) -> tuple[str, float | None, str]
 
     outcome, seconds = train_run(config, Path(root))
     return outcome, seconds, ray.get_runtime_context().get_node_id()[:8]
+
+
+def _task_result(ray, ready) -> tuple[str, float | None, str]:
+    try:
+        return ray.get(ready)
+    except ray.exceptions.RayError as e:  # the task's worker or node died
+        return f"failed: {type(e).__name__}: {e}", None, "?"
 
 
 def reproduce(
@@ -232,26 +252,36 @@ def reproduce(
     root = results_root(root).resolve()
     grid = _select(study_grid(profile, seeds), only)
     heads = {c.run_id: f"[{i}/{len(grid)}] {c.run_id}" for i, c in enumerate(grid, 1)}
-    failures: list[str] = []
+    outcomes: dict[str, str] = {}
     if address:
         progress = _Progress(len(grid), _ray_workers(address))
         for run_id, (outcome, seconds, node) in _run_on_ray(grid, root, address):
             progress.finish(heads[run_id], f"{outcome} (node {node})", seconds)
-            if outcome.startswith("failed"):
-                failures.append(f"{run_id}: {outcome}")
+            outcomes[run_id] = outcome
     else:
         progress = _Progress(len(grid), workers)
 
         def one(config: RunConfig) -> None:
             outcome, seconds = train_run(config, root, progress.say)
             progress.finish(heads[config.run_id], outcome, seconds)
-            if outcome.startswith("failed"):
-                failures.append(f"{config.run_id}: {outcome}")
+            outcomes[config.run_id] = outcome
 
-        with ThreadPoolExecutor(workers) as pool:
+        pool = ThreadPoolExecutor(workers)
+        try:
             list(pool.map(one, grid))
+        finally:  # on Ctrl-C no queued run starts (running notebooks get the signal too)
+            pool.shutdown(wait=True, cancel_futures=True)
+    failures = [f"{i}: {o}" for i, o in outcomes.items() if o.startswith("failed")]
     if failures:
         raise RuntimeError(f"{len(failures)} run(s) failed:\n  " + "\n  ".join(failures))
+    elsewhere = [i for i, o in outcomes.items() if o.startswith(LEFT_TO_ANOTHER)]
+    if elsewhere and analysis:
+        print(
+            f"{len(elsewhere)} run(s) are being trained by other processes; the analysis "
+            "notebooks are rendered once they are complete (run make reproduce again)",
+            flush=True,
+        )
+        return
     started = progress.started
     if not analysis:
         return
@@ -309,7 +339,7 @@ def _run_on_ray(grid: list[RunConfig], root: Path, address: str):
     try:
         while pending:
             (ready,), _ = ray.wait(list(pending), num_returns=1)
-            yield pending.pop(ready), ray.get(ready)
+            yield pending.pop(ready), _task_result(ray, ready)
     finally:
         ray.shutdown()
 

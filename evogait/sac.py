@@ -129,7 +129,10 @@ class FastSAC(SAC):
     docstring)."""
 
     def __init__(self, policy: Any, env: Any, **kwargs: Any):
-        policy_kwargs = {**(kwargs.pop("policy_kwargs", None) or {}), "optimizer_class": FusedAdam}
+        policy_kwargs = dict(kwargs.pop("policy_kwargs", None) or {})
+        if policy_kwargs.get("optimizer_class", FusedAdam) is not FusedAdam:
+            raise ValueError("FastSAC computes Adam's update with FusedAdam; no other optimizer")
+        policy_kwargs["optimizer_class"] = FusedAdam
         super().__init__(policy, env, policy_kwargs=policy_kwargs, **kwargs)
 
     def _setup_model(self) -> None:

@@ -11,6 +11,7 @@ Nothing is pickled: JSON, CSV, ``.npz`` without objects and torch state dicts.
 
 from __future__ import annotations
 
+import fcntl
 import json
 import os
 import platform
@@ -44,10 +45,6 @@ class RunLockedError(RuntimeError):
 LOCK_LENT_BY_ENV_VAR = "EVOGAIT_LOCK_LENT_BY"
 """The process id that holds a run's lock on behalf of this process (``make reproduce`` takes
 a run's lock, then launches the notebook that trains it)."""
-LOCK_STALE_AFTER_S = 3 * 3600
-"""A lock held from another machine counts as abandoned when its holder has not checkpointed
-(which refreshes it) for this long; on this machine a lock is abandoned when its process is
-gone."""
 
 
 def results_root(root: str | Path | None = None) -> Path:
@@ -276,87 +273,70 @@ class RunFolder:
         return None
 
     @contextmanager
-    def training_lock(self) -> Iterator[None]:
-        """Held while this process trains the run, so that no two processes (on this machine
-        or sharing the store from others) train it at once. A lock left by a crashed holder is
-        detected (``lock_holder``) and taken over, never waited on."""
+    def training_lock(self) -> Iterator[int | None]:
+        """Held while this process trains the run, so that no two processes (on this machine,
+        or on machines sharing the store) train it at once: an exclusive ``flock`` on
+        ``lock_path``, which the operating system releases when its holders are gone, so a
+        crashed holder's lock is never waited on. Yields the locked file descriptor, which the
+        holder may pass to a child process (``reproduce`` passes it to the papermill process
+        that trains the run, whose kernel then borrows the lock: ``LOCK_LENT_BY_ENV_VAR``);
+        yields None to a borrower."""
         path = self.lock_path
         path.parent.mkdir(parents=True, exist_ok=True)
-        holder = self.lock_holder()
-        lender = os.environ.get(LOCK_LENT_BY_ENV_VAR)
-        if holder is not None and lender and holder == {**holder, **_lock_owner(int(lender))}:
-            yield  # held for this process by the one that launched it
-            return
-        me = {**_lock_owner(os.getpid()), "since": time.time()}
-        for _ in range(2):
-            try:
-                fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
-            except FileExistsError:
-                holder = self.lock_holder()
-                if holder is not None:
-                    raise RunLockedError(
-                        f"run {self.run_id} is being trained by process {holder.get('pid')} on "
-                        f"{holder.get('host')}; if that process is gone, delete {path}"
-                    ) from None
-                path.unlink(missing_ok=True)  # abandoned by a crashed holder
-                continue
-            with os.fdopen(fd, "w") as f:
-                json.dump(me, f)
-            break
-        else:
-            raise RunLockedError(f"run {self.run_id}: another process took {path} first")
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
         try:
-            yield
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                holder = _read_holder(path)
+                if _lent_to_me(holder):
+                    yield None
+                    return
+                raise RunLockedError(
+                    f"run {self.run_id} is being trained by process {holder.get('pid')} on "
+                    f"{holder.get('host')} (lock {path})"
+                ) from None
+            os.ftruncate(fd, 0)
+            me = {"host": socket.gethostname(), "pid": os.getpid(), "since": time.time()}
+            os.write(fd, json.dumps(me).encode())
+            yield fd
         finally:
-            path.unlink(missing_ok=True)
-
-    def refresh_lock(self) -> None:
-        """Mark the lock as still held (at every checkpoint)."""
-        if self.lock_path.exists():
-            os.utime(self.lock_path)
+            os.close(fd)
 
     def lock_holder(self) -> dict[str, Any] | None:
-        """Who holds the training lock, or None when nobody does or the holder is gone: a
-        process of this machine that no longer exists, or another machine's holder silent for
-        ``LOCK_STALE_AFTER_S``."""
+        """Who holds the training lock (host, pid, since), or None when nobody does."""
         path = self.lock_path
-        try:
-            holder = json.loads(path.read_text())
-            age_s = time.time() - path.stat().st_mtime
-        except FileNotFoundError:
+        if not path.exists():
             return None
-        except (OSError, json.JSONDecodeError):
-            return {"host": "?", "pid": "?"} if _recent(path) else None  # being written
-        if holder.get("host") == socket.gethostname():
-            return holder if _process_exists(int(holder.get("pid", -1))) else None
-        return holder if age_s < LOCK_STALE_AFTER_S else None
+        fd = os.open(path, os.O_RDONLY)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+        except BlockingIOError:
+            return _read_holder(path)
+        finally:
+            os.close(fd)
+        return None
 
     def remove_checkpoint(self) -> None:
         for name in (self.CHECKPOINT, f"{self.CHECKPOINT}.old", f"{self.CHECKPOINT}.new"):
             shutil.rmtree(self.path / name, ignore_errors=True)
 
 
-def _lock_owner(pid: int) -> dict[str, Any]:
-    return {"host": socket.gethostname(), "pid": pid}
-
-
-def _process_exists(pid: int) -> bool:
-    if pid <= 0:
-        return False
+def _read_holder(path: Path) -> dict[str, Any]:
     try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
+        return json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError):
+        return {"host": "?", "pid": "?"}  # being written
 
 
-def _recent(path: Path, seconds: float = 10.0) -> bool:
-    try:
-        return time.time() - path.stat().st_mtime < seconds
-    except OSError:
-        return False
+def _lent_to_me(holder: dict[str, Any]) -> bool:
+    """The lock is held, for this process, by the process that launched it."""
+    lender = os.environ.get(LOCK_LENT_BY_ENV_VAR, "")
+    return (
+        lender.isdigit()
+        and holder.get("pid") == int(lender)
+        and holder.get("host") == socket.gethostname()
+    )
 
 
 def list_runs(root: str | Path | None = None) -> pd.DataFrame:

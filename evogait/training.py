@@ -470,7 +470,6 @@ class Trainer:
             write_json(folder / "state.json", _jsonable(state))
 
         self.folder.write_checkpoint(write)
-        self.folder.refresh_lock()
         self.folder.update_provenance(
             steps_done=self.model.num_timesteps, wall_time_s=round(self.wall_time_s, 1)
         )
@@ -554,17 +553,16 @@ def train(config: RunConfig, root=None, progress: bool = True, fitness_workers=1
     evaluate the GA's candidates (the same results as one; ``fitness.FitnessEvaluator``)."""
     FitnessEvaluator.check_workers(config, fitness_workers)
     folder = RunFolder(root, config.run_id)
-    if folder.exists:
-        folder.check_config(config.to_dict())
-        if folder.complete:
-            return folder
-    else:
-        folder.create(config.to_dict(), config.profile, config.seed)
     with folder.training_lock():
-        if folder.complete:  # finished by the previous holder of the lock
-            return folder
-        trainer = Trainer(config, folder, progress, fitness_workers)
+        if folder.exists:
+            folder.check_config(config.to_dict())
+            if folder.complete:
+                return folder
+        else:
+            folder.create(config.to_dict(), config.profile, config.seed)
+        trainer: Trainer | None = None
         try:
+            trainer = Trainer(config, folder, progress, fitness_workers)
             trainer.restore()
             folder.update_provenance(status="running", error=None)
             learner = type(trainer.model)
@@ -578,7 +576,8 @@ def train(config: RunConfig, root=None, progress: bool = True, fitness_workers=1
             folder.update_provenance(status="failed", error=f"{type(e).__name__}: {e}")
             raise
         finally:
-            trainer.close()
+            if trainer is not None:
+                trainer.close()
     return folder
 
 

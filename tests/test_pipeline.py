@@ -48,7 +48,7 @@ def test_two_concurrent_reproduce_calls_never_train_a_run_twice(tmp_path):
         folder = RunFolder(tmp_path, run_id)
         assert folder.complete, outputs
         assert [s["from_step"] for s in folder.provenance()["sessions"]] == [0], outputs
-        assert not folder.lock_path.exists()
+        assert folder.lock_holder() is None
 
 
 def test_reproduce_rejects_bad_input(tmp_path):

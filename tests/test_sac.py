@@ -94,10 +94,8 @@ def test_the_target_critic_follows_the_critic_by_polyak_averaging():
     torch.set_num_threads(1)
     fast = _model(FastSAC, 0.2)
     _train(fast, 20, seed=3)
-    critic, target = fast.critic.state_dict(), fast.critic_target.state_dict()
-    before = {k: v.clone() for k, v in target.items()}
+    before = {k: v.clone() for k, v in fast.critic_target.state_dict().items()}
     _train(fast, 1, seed=4)
     for name, value in fast.critic_target.state_dict().items():
         expected = (1 - fast.tau) * before[name] + fast.tau * fast.critic.state_dict()[name]
         torch.testing.assert_close(value, expected, rtol=0, atol=1e-7)
-    assert set(critic) == set(target)

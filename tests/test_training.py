@@ -3,7 +3,6 @@
 import json
 import os
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -106,20 +105,30 @@ def test_a_killed_run_resumes_and_matches_an_uninterrupted_one(tmp_path):
     assert {s["learner"] for s in sessions} == {"evogait.sac.FastSAC"}
 
 
-def test_a_run_being_trained_is_refused_and_an_abandoned_lock_taken_over(tmp_path):
+def test_a_run_being_trained_is_refused_and_a_killed_holders_lock_is_free(tmp_path):
     config = make_run_config(0, "flat", 0, "smoke")
     folder = RunFolder(tmp_path, config.run_id)
-    folder.create(config.to_dict(), config.profile, config.seed)
     with folder.training_lock():
         assert folder.lock_holder()["pid"] == os.getpid()
         with pytest.raises(RunLockedError, match=f"being trained by process {os.getpid()}"):
             train(config, root=tmp_path, progress=False)
     assert folder.lock_holder() is None and not folder.complete
-    gone = subprocess.Popen([sys.executable, "-c", "pass"])
-    gone.wait()
-    holder = {"host": socket.gethostname(), "pid": gone.pid, "since": 0}
-    folder.lock_path.write_text(json.dumps(holder))
-    assert folder.lock_holder() is None, "a lock whose process is gone is abandoned"
+    holder = subprocess.Popen(
+        [
+            sys.executable,
+            "-c",
+            "import sys, time; from evogait.store import RunFolder\n"
+            f"with RunFolder({str(tmp_path)!r}, {config.run_id!r}).training_lock():\n"
+            "    print('locked', flush=True); time.sleep(600)",
+        ],
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    assert holder.stdout.readline().strip() == "locked"
+    assert folder.lock_holder()["pid"] == holder.pid
+    holder.kill()
+    holder.wait()
+    assert folder.lock_holder() is None, "the lock of a killed holder is free, not waited on"
     assert train(config, root=tmp_path, progress=False).complete
 
 
