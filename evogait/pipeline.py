@@ -47,7 +47,20 @@ ANALYSIS_NOTEBOOKS = (
     "12_table5_algorithms.ipynb",
     "99_claims.ipynb",
 )
-"""Rendered after the grid, in this order (the claims read what the others record)."""
+"""Rendered after the grid; each one's fingerprint covers those before it in this order."""
+ANALYSIS_LANES = (
+    ("06_walking_performance.ipynb", "08_terrain_power_wsm.ipynb"),
+    (
+        "02_reference_generator.ipynb",
+        "05_training_rewards.ipynb",
+        "11_reward_constituents.ipynb",
+        "12_table5_algorithms.ipynb",
+    ),
+    ("99_claims.ipynb",),
+)
+"""The analysis notebooks in lanes: one lane's notebooks render in order (06 and 08 both record
+into ``tables/walking_<profile>.json``), the lanes side by side, except the last, which waits
+for all others (the claims read what they record)."""
 TRAINING_TIMEOUT_S = {"smoke": 900, "quick": 6 * 3600, "paper": 48 * 3600}
 """Papermill's per-cell execution timeout of a training notebook, per profile."""
 ANALYSIS_TIMEOUT_S = 3600
@@ -294,20 +307,31 @@ def reproduce(
     record = root / "notebooks" / f"rendered_inputs_{profile}.json"
     rendered_from = read_json(record) if record.exists() else {}
     chain = _store_fingerprint(root)
+    fingerprints, parameters = {}, {}
     for name in ANALYSIS_NOTEBOOKS:
-        stem = Path(name).stem
-        output = root / "notebooks" / f"{stem}_{profile}.ipynb"
-        parameters = _accepted(name, common)
-        chain = _fingerprint(chain, (NOTEBOOKS / name).read_bytes(), json.dumps(parameters))
-        if output.exists() and rendered_from.get(name) == chain:
-            print(f"{name}: its inputs are unchanged, not re-rendered", flush=True)
-            continue
-        print(f"rendering {name}", flush=True)
-        execute_notebook(
-            name, output, parameters, ANALYSIS_TIMEOUT_S, root / "logs" / f"{stem}_{profile}.log"
-        )
-        rendered_from[name] = chain
-        write_json(record, rendered_from)
+        parameters[name] = _accepted(name, common)
+        chain = _fingerprint(chain, (NOTEBOOKS / name).read_bytes(), json.dumps(parameters[name]))
+        fingerprints[name] = chain
+    recording = threading.Lock()
+
+    def render(lane: tuple[str, ...]) -> None:
+        for name in lane:
+            stem = Path(name).stem
+            output = root / "notebooks" / f"{stem}_{profile}.ipynb"
+            if output.exists() and rendered_from.get(name) == fingerprints[name]:
+                progress.say(f"{name}: its inputs are unchanged, not re-rendered")
+                continue
+            progress.say(f"rendering {name}")
+            log = root / "logs" / f"{stem}_{profile}.log"
+            execute_notebook(name, output, parameters[name], ANALYSIS_TIMEOUT_S, log)
+            with recording:
+                rendered_from[name] = fingerprints[name]
+                write_json(record, rendered_from)
+
+    *side_by_side, last = [tuple(n for n in lane if n in fingerprints) for lane in ANALYSIS_LANES]
+    with ThreadPoolExecutor(min(workers, len(side_by_side))) as pool:
+        list(pool.map(render, side_by_side))
+    render(last)
     print(f"done in {time.perf_counter() - started:.0f} s; results in {root}", flush=True)
 
 

@@ -35,6 +35,15 @@ def test_reproduce_trains_through_papermill_then_skips(tmp_path, capsys):
     assert folder.file(RunFolder.SUMMARY).stat().st_mtime_ns == stamp  # no training
 
 
+def test_the_analysis_lanes_hold_every_analysis_notebook_once_and_claims_last():
+    names = [name for lane in pipeline.ANALYSIS_LANES for name in lane]
+    assert sorted(names) == sorted(pipeline.ANALYSIS_NOTEBOOKS)
+    assert pipeline.ANALYSIS_LANES[-1] == ("99_claims.ipynb",)
+    order = pipeline.ANALYSIS_NOTEBOOKS
+    for lane in pipeline.ANALYSIS_LANES:  # a lane keeps the fingerprint order
+        assert list(lane) == sorted(lane, key=order.index)
+
+
 def test_two_concurrent_reproduce_calls_never_train_a_run_twice(tmp_path):
     """Two ``make reproduce`` processes on one store, each with two workers, share out the runs:
     each run is trained by exactly one of them (one training session, from step 0)."""
