@@ -29,7 +29,12 @@ class _Spaces(gym.Env):
         return np.zeros(49, dtype=np.float32), {}
 
 
-def _model(cls, ent_coef="auto"):
+def _model(cls, ent_coef="auto", **options):
+    """Table 4's SAC (2 x 256 tanh, batch 256) on a full buffer of random transitions;
+    ``options``: ``activation_fn``, ``n_critics``, ``net_arch``, ``target_update_interval``."""
+    policy_kwargs = dict(net_arch=options.pop("net_arch", [256, 256]))
+    policy_kwargs["activation_fn"] = options.pop("activation_fn", torch.nn.Tanh)
+    policy_kwargs["n_critics"] = options.pop("n_critics", 2)
     model = cls(
         "MlpPolicy",
         DummyVecEnv([_Spaces]),
@@ -37,9 +42,10 @@ def _model(cls, ent_coef="auto"):
         batch_size=256,
         learning_starts=0,
         ent_coef=ent_coef,
-        policy_kwargs=dict(net_arch=[256, 256], activation_fn=torch.nn.Tanh),
+        policy_kwargs=policy_kwargs,
         seed=0,
         device="cpu",
+        **options,
     )
     buffer, rng = model.replay_buffer, np.random.default_rng(0)
     buffer.observations[:] = rng.normal(size=buffer.observations.shape)
@@ -58,12 +64,27 @@ def _train(model, updates, seed):
     model.train(updates, model.batch_size)
 
 
-@pytest.mark.parametrize("ent_coef", [0.2, "auto"])
-def test_fast_sac_resumed_from_sb3_follows_sb3(ent_coef):
+VARIANTS = {
+    "table4": {},
+    "relu-3critics-3layers-target-every-2": dict(
+        activation_fn=torch.nn.ReLU,
+        n_critics=3,
+        net_arch=[64, 64, 64],
+        target_update_interval=2,
+    ),
+}
+
+
+@pytest.mark.parametrize(
+    "ent_coef, variant",
+    [(0.2, "table4"), ("auto", "table4"), ("auto", "relu-3critics-3layers-target-every-2")],
+)
+def test_fast_sac_resumed_from_sb3_follows_sb3(ent_coef, variant):
     """From an SB3 state part-way through training (weights, Adam moments, entropy
     coefficient), the same batches and noise give the same parameters."""
     torch.set_num_threads(1)
-    reference, fast = _model(SAC, ent_coef), _model(FastSAC, ent_coef)
+    options = VARIANTS[variant]
+    reference, fast = _model(SAC, ent_coef, **options), _model(FastSAC, ent_coef, **options)
     _train(reference, 30, seed=1)
     start = {k: v.clone() for k, v in reference.policy.state_dict().items()}
     # as a checkpoint restores them: copies (a loaded optimizer state shares its tensors)
