@@ -101,7 +101,7 @@ class FitnessEvaluator:
 
     def __init__(self, config: RunConfig, env: QuadrupedEnv, base: ReferenceGenerator, workers=1):
         self.check_workers(config, workers)
-        self.env, self.base, self.workers = env, base, workers
+        self.env, self.base = env, base
         self._pool: ProcessPoolExecutor | None = None
         self._scratch: tempfile.TemporaryDirectory | None = None
         self._actor_file: Path | None = None

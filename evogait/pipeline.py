@@ -335,7 +335,8 @@ def reproduce(
     print(f"done in {time.perf_counter() - started:.0f} s; results in {root}", flush=True)
 
 
-def _ray():
+def _connect_to_ray(address: str):
+    """Ray, connected to the cluster at ``address`` (once per process)."""
     try:
         import ray
     except ImportError:
@@ -343,21 +344,19 @@ def _ray():
             "a Ray cluster address was given but Ray is not installed; "
             "install it (pip install 'ray==<the version in environment.lock>') or drop the address"
         ) from None
+    if not ray.is_initialized():
+        ray.init(address=address, log_to_driver=False)
     return ray
 
 
 def _ray_workers(address: str) -> int:
-    ray = _ray()
-    if not ray.is_initialized():
-        ray.init(address=address, log_to_driver=False)
+    ray = _connect_to_ray(address)
     return max(1, int(ray.cluster_resources().get("CPU", 1)))
 
 
 def _run_on_ray(grid: list[RunConfig], root: Path, address: str):
     """Yield (run id, (outcome, seconds, node)) as the cluster's tasks finish."""
-    ray = _ray()
-    if not ray.is_initialized():
-        ray.init(address=address, log_to_driver=False)
+    ray = _connect_to_ray(address)
     task = ray.remote(num_cpus=1)(_train_on_ray)
     pending = {task.remote(config, str(root)): config.run_id for config in grid}
     try:

@@ -116,8 +116,7 @@ def provenance(profile: str, seed: int) -> dict[str, Any]:
     """Where and with what a run was computed."""
     packages = ("numpy", "torch", "stable_baselines3", "gymnasium", "pybullet", "pandas")
     return {
-        "commit": _git("rev-parse", "HEAD"),
-        "uncommitted_changes": bool(_git("status", "--porcelain", "--untracked-files=no")),
+        **_code_version(),
         "python": sys.version.split()[0],
         "packages": {name: _version(name) for name in packages},
         "machine": machine(),
@@ -140,6 +139,14 @@ def machine() -> dict[str, Any]:
         "platform": platform.platform(),
         "processor": model or platform.processor() or platform.machine(),
         "cpu_count": os.cpu_count(),
+    }
+
+
+def _code_version() -> dict[str, Any]:
+    """The commit of the checkout and whether tracked files differ from it."""
+    return {
+        "commit": _git("rev-parse", "HEAD"),
+        "uncommitted_changes": bool(_git("status", "--porcelain", "--untracked-files=no")),
     }
 
 
@@ -212,12 +219,7 @@ class RunFolder:
         """Append one training session (a start or a resume) to the provenance: the step it
         starts from, the commit and the machine that computed it, and ``fields``."""
         sessions = self.provenance().get("sessions", [])
-        session = {
-            "commit": _git("rev-parse", "HEAD"),
-            "uncommitted_changes": bool(_git("status", "--porcelain", "--untracked-files=no")),
-            "machine": machine(),
-            **fields,
-        }
+        session = {**_code_version(), "machine": machine(), **fields}
         self.update_provenance(sessions=[*sessions, session])
 
     def update_provenance(self, **fields: Any) -> None:

@@ -196,7 +196,6 @@ class Trainer:
         self.train_env.seed(config.seed)
         self.ec_env = QuadrupedEnv(fitness_env_config(config), self.reference)
         self.ec_env.reset(seed=config.seed + 1)
-        self.fitness = FitnessEvaluator(config, self.ec_env, self.reference, fitness_workers)
         self.model = make_model(config, self.train_env)
         self.optimizer: EvolutionaryOptimizer | None = None
         if config.update is not None:
@@ -211,6 +210,8 @@ class Trainer:
         self.recorder = EpisodeRecorder(self)
         self._bar: tqdm | None = None
         self._update_steps: list[int] = []
+        # last: its worker processes must not outlive a constructor that failed before it
+        self.fitness = FitnessEvaluator(config, self.ec_env, self.reference, fitness_workers)
 
     @property
     def replay_buffer(self) -> ReplayBuffer:
