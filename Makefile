@@ -9,7 +9,7 @@ SEEDS ?= 0
 export OMP_NUM_THREADS ?= 1
 export MKL_NUM_THREADS ?= 1
 
-.PHONY: help setup test test-all reproduce bench lint format clean-venv
+.PHONY: help setup browser test test-all reproduce report bench lint format clean-venv
 
 help: ## list the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  %-10s %s\n", $$1, $$2}'
@@ -23,7 +23,20 @@ $(STAMP): environment.lock pyproject.toml
 
 setup: $(STAMP) ## create .venv from environment.lock
 
-test: $(STAMP) ## what CI runs: fast unit tests, every notebook under nbval, a smoke reproduce and checks of its store
+BROWSER_PACKAGES := chromium chromium-driver
+browser: ## Debian's chromium and chromium-driver for the report's browser test, when missing
+	@if [ -x /usr/bin/chromium ] && [ -x /usr/bin/chromedriver ]; then exit 0; fi; \
+	if [ "$$(id -u)" -eq 0 ]; then sudo=; \
+	elif command -v sudo >/dev/null; then sudo=sudo; \
+	else echo "error: the report's browser test needs Debian's packages $(BROWSER_PACKAGES);" \
+	  "install them as root: apt-get install -y --no-install-recommends $(BROWSER_PACKAGES)" >&2; \
+	  exit 1; fi; \
+	echo "installing Debian's $(BROWSER_PACKAGES) for the report's browser test"; \
+	$$sudo apt-get update -q && \
+	$$sudo env DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends \
+	  $(BROWSER_PACKAGES) || { echo "error: could not install $(BROWSER_PACKAGES)" >&2; exit 1; }
+
+test: $(STAMP) browser ## what CI runs: fast unit tests, every notebook under nbval, a smoke reproduce and checks of its store
 	$(PY) -m pytest -m "not slow" -q -n auto
 	@store=$$(mktemp -d) && trap 'rm -rf "$$store"' EXIT && \
 	  echo "notebooks under nbval, store $$store" && \
@@ -32,11 +45,14 @@ test: $(STAMP) ## what CI runs: fast unit tests, every notebook under nbval, a s
 	  $(PY) -m evogait reproduce --profile smoke --results "$$store/smoke" && \
 	  EVOGAIT_SMOKE_STORE=$$store/smoke $(PY) -m pytest -q -p no:cacheprovider tests/test_smoke_store.py
 
-test-all: $(STAMP) ## every test, the slow ones included
+test-all: $(STAMP) browser ## every test, the slow ones included
 	$(PY) -m pytest -q -n auto
 
 reproduce: $(STAMP) ## the study: PROFILE=smoke|quick|paper SEEDS="0 1 2" ONLY="g2-flat ..." WORKERS=n
 	$(PY) -m evogait reproduce --profile $(PROFILE) --seeds $(SEEDS) $(if $(ONLY),--only $(ONLY)) $(if $(WORKERS),--workers $(WORKERS))
+
+report: $(STAMP) ## render the store into a static HTML site under results/report/
+	$(PY) -m evogait report
 
 bench: $(STAMP) ## print speed ratios measured side by side
 	$(PY) benchmarks/bench.py

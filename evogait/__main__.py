@@ -1,4 +1,4 @@
-"""Command line: ``python -m evogait train|runs|evaluate|reproduce`` (see ``--help`` of each)."""
+"""Command line: ``python -m evogait train|runs|evaluate|reproduce|report`` (``--help`` of each)."""
 
 from __future__ import annotations
 
@@ -120,7 +120,8 @@ def main(argv: list[str] | None = None) -> int:
     p_eval.add_argument(
         "--record",
         action="store_true",
-        help="write the result into tables/walking_test_<profile>.json of the store",
+        help="keep the result in the store (walking/<run id>/test-*.json), or read it from there "
+        "when the same test of the same policy is already recorded",
     )
     p_repro = sub.add_parser(
         "reproduce",
@@ -146,6 +147,15 @@ def main(argv: list[str] | None = None) -> int:
         "must see the store at the same path",
     )
     p_repro.add_argument("--results", default=None, help="results store root (default: results/)")
+    p_report = sub.add_parser(
+        "report",
+        help="render the store into a static HTML site under <store>/report/",
+        formatter_class=formatter,
+    )
+    p_report.add_argument(
+        "--profile", default=None, choices=sorted(PROFILES), help="only this profile's results"
+    )
+    p_report.add_argument("--results", default=None, help="results store root (default: results/)")
     args = parser.parse_args(argv)
 
     try:
@@ -166,21 +176,36 @@ def main(argv: list[str] | None = None) -> int:
                 args.workers,
                 args.address,
             )
+        elif args.command == "report":
+            from .report import build_report
+
+            try:
+                print(build_report(args.results, args.profile))
+            except FileNotFoundError as e:
+                print(f"error: {e}", file=sys.stderr)
+                return 2
         elif args.command == "runs":
             from .store import list_runs
 
             runs = list_runs(args.results)
             print(runs.to_string(index=False) if len(runs) else "no runs in the store")
         else:
-            from .evaluation import record_numbers, walking_test
-            from .store import results_root
+            from .evaluation import (
+                WalkingTestSettings,
+                walking_folder,
+                walking_record,
+                walking_test,
+            )
 
-            result = walking_test(_config(args), args.results, args.episodes, args.duration)
-            print(json.dumps(result, indent=2))
+            config = _config(args)
             if args.record:
-                table = results_root(args.results) / "tables" / f"walking_test_{args.profile}.json"
-                record_numbers(table, {result["run_id"]: result})
-                print(f"recorded in {table}")
+                settings = WalkingTestSettings(args.episodes, args.duration)
+                result = walking_record(config, args.results, settings)
+                print(json.dumps(result, indent=2))
+                print(f"recorded in {walking_folder(config, args.results)}")
+            else:
+                result = walking_test(config, args.results, args.episodes, args.duration)
+                print(json.dumps(result, indent=2))
     except (ValueError, RuntimeError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

@@ -9,26 +9,35 @@ without it (hand-made ones) fall back to the base position, which is the trunk's
 
 from __future__ import annotations
 
+import hashlib
 import math
 from collections.abc import Mapping
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pandas as pd
 import torch
 from stable_baselines3.common.vec_env import DummyVecEnv
 
+from . import paper
 from .env import EnvConfig, QuadrupedEnv
 from .experiments import RunConfig
 from .reference import ReferenceGenerator
 from .robot import JOINTS_PER_LEG, LEG_NAMES, NUM_JOINTS, get_robot
-from .store import CorruptRunError, RunFolder, atomic_write, read_json, write_json
+from .store import (
+    CorruptRunError,
+    RunFolder,
+    atomic_write,
+    read_arrays,
+    read_json,
+    results_root,
+    write_arrays,
+    write_json,
+)
 from .terrain import Terrain, get_terrain
 from .training import base_reference, make_model
-
-PAPER_AVERAGE_SPEEDS_M_S: dict[float, float] = {0.5: 0.59, 1.5: 1.64, 2.5: 2.49}
-"""§4.6 / Fig. 6(c): the paper's average speeds after training at each desired speed."""
 
 DIAGONALS: tuple[tuple[int, int], tuple[int, int]] = (
     (LEG_NAMES.index("FR"), LEG_NAMES.index("RL")),
@@ -256,7 +265,15 @@ def walking_test(
         for seed in range(episodes)
     ]
     speeds = [m["average_speed_m_s"] for m in measures]
-    per_episode = ("distance_m", "termination_reason", *FEATURE_COUNTS)
+    per_episode = (
+        "distance_m",
+        "average_speed_m_s",
+        "mean_power_w",
+        "mean_wsm_m",
+        "fell",
+        "termination_reason",
+        *FEATURE_COUNTS,
+    )
     return {
         "run_id": config.run_id,
         "episodes": episodes,
@@ -269,10 +286,99 @@ def walking_test(
         "mean_power_w": float(np.mean([m["mean_power_w"] for m in measures])),
         "mean_wsm_m": float(np.nanmean([m["mean_wsm_m"] for m in measures])),
         "per_episode": [
-            {k: round(m[k], 3) if isinstance(m[k], float) else m[k] for k in per_episode}
+            _jsonable({k: round(m[k], 4) if isinstance(m[k], float) else m[k] for k in per_episode})
             for m in measures
         ],
     }
+
+
+@dataclass(frozen=True)
+class WalkingTestSettings:
+    """How a walking test runs (``walking_test``); its record in the store is named by them."""
+
+    episodes: int = 10
+    duration_s: float = 20.0
+    pushes: bool | None = None
+    """§4.6's pushes during the test; None: the run's own setting."""
+
+    def __post_init__(self) -> None:
+        if self.episodes < 1 or not self.duration_s > 0:
+            raise ValueError(
+                f"a walking test needs at least 1 episode of positive duration, got "
+                f"{self.episodes} × {self.duration_s} s"
+            )
+
+    def name(self, config: RunConfig) -> str:
+        """The record's file stem for ``config``: episodes, duration and the pushes it meets."""
+        pushes = config.env.pushes if self.pushes is None else self.pushes
+        return f"test-e{self.episodes}-d{self.duration_s:g}s-pushes_{'on' if pushes else 'off'}"
+
+
+STUDY_WALKING_TEST = WalkingTestSettings(10, paper.WALKING_WINDOW_S)
+"""The walking test the claims are judged on: 10 episodes over §4.6's 6 s window."""
+STUDY_PUSH_TEST = replace(STUDY_WALKING_TEST, pushes=True)
+"""The same with pushes, met alike by the policies trained with and without them."""
+
+
+def walking_folder(config: RunConfig, root=None) -> Path:
+    """Where the walking records and traces of a run live: ``walking/<run id>/`` beside
+    ``runs/`` in the store (derived files, rebuilt when the run's policy changes)."""
+    return results_root(root) / "walking" / config.run_id
+
+
+def _policy_digest(config: RunConfig, root=None) -> str:
+    """SHA-256 of the run's final policy weights: a record of another policy is stale."""
+    path = _complete_run(config, root).file(RunFolder.POLICY)
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def walking_record(
+    config: RunConfig,
+    root=None,
+    settings: WalkingTestSettings = STUDY_WALKING_TEST,
+    compute: bool = True,
+) -> dict[str, Any] | None:
+    """The walking test of a complete run under ``settings``, from its record in the store, or
+    run and recorded (atomically) when missing or made with another policy; with
+    ``compute=False`` None instead of running it (and for a run that is not complete)."""
+    path = walking_folder(config, root) / f"{settings.name(config)}.json"
+    if not compute and not RunFolder(root, config.run_id).complete:
+        return None
+    digest = _policy_digest(config, root)
+    if path.exists():
+        record = read_json(path)
+        if isinstance(record, dict) and record.get("policy_sha256") == digest:
+            return record
+    if not compute:
+        return None
+    record = walking_test(config, root, settings.episodes, settings.duration_s, settings.pushes)
+    record["policy_sha256"] = digest
+    write_json(path, _jsonable(record))
+    return record
+
+
+def walking_trace(
+    config: RunConfig,
+    root=None,
+    duration_s: float = paper.WALKING_WINDOW_S,
+    pushes: bool | None = None,
+) -> dict[str, np.ndarray]:
+    """``evaluate_run``'s trace of a complete run (seed 0), from the store when it holds one of
+    the same policy and settings, else simulated and written there (``walking_folder``)."""
+    resolved = config.env.pushes if pushes is None else pushes
+    path = (
+        walking_folder(config, root)
+        / f"trace-d{duration_s:g}s-pushes_{'on' if resolved else 'off'}.npz"
+    )
+    digest = np.array(_policy_digest(config, root))
+    if path.exists():
+        trace = read_arrays(path)
+        if str(trace.get("policy_sha256")) == str(digest):
+            return trace
+    trace = evaluate_run(config, root, pushes=pushes, duration_s=duration_s)
+    trace["policy_sha256"] = digest
+    write_arrays(path, trace)
+    return trace
 
 
 FEATURE_COUNTS = {
@@ -432,14 +538,42 @@ def _jsonable(value: Any) -> Any:
     return value
 
 
-def record_numbers(path: str | Path, values: Mapping[str, Any]) -> dict[str, Any]:
-    """Merge ``values`` into the JSON object at ``path`` (created when missing), atomically, and
-    return the merged record: notebooks 06 and 08 both write into ``walking_<profile>.json``,
-    each its own keys. NaN is written as null."""
-    path = Path(path)
-    record = read_json(path) if path.exists() else {}
-    if not isinstance(record, dict):
-        raise CorruptRunError(f"{path} does not hold a JSON object")
-    record.update(_jsonable(values))
-    write_json(path, record)
-    return record
+def gait_video(config: RunConfig, root=None, duration_s: float = 4.0) -> tuple[Path, int]:
+    """The run's gait GIF, ``videos/<run id>.gif`` in the store, and its frame count: made by
+    ``record_video`` unless the store holds one of the same policy and duration."""
+    path = results_root(root) / "videos" / f"{config.run_id}.gif"
+    note_path = walking_folder(config, root) / "video.json"
+    digest = _policy_digest(config, root)
+    if path.exists() and note_path.exists():
+        note = read_json(note_path)
+        if note.get("policy_sha256") == digest and note.get("duration_s") == duration_s:
+            return path, int(note["frames"])
+    frames = record_video(config, root, path, duration_s)
+    write_json(note_path, {"policy_sha256": digest, "duration_s": duration_s, "frames": frames})
+    return path, frames
+
+
+def walking_summary(records: Mapping[str, Mapping[str, Any] | None]) -> pd.DataFrame:
+    """One row per condition (``records`` maps a label to a ``walking_record`` or None for a
+    run not yet made): the test, falls, mean speed, power, WSM and the features passed."""
+    rows: list[dict[str, Any]] = []
+    for label, r in records.items():
+        if r is None:
+            rows.append({"condition": label, "run_id": "not yet run"})
+            continue
+        episodes = pd.DataFrame(r["per_episode"])
+        passed = {k: float(episodes[k].mean()) for k in FEATURE_COUNTS if k in episodes}
+        rows.append(
+            {
+                "condition": label,
+                "run_id": r["run_id"],
+                "test": f"{r['episodes']} × {r['duration_s']:g} s"
+                + (", pushes" if r["pushes"] else ""),
+                "falls": r["falls"],
+                "mean_speed_m_s": r["mean_speed_m_s"],
+                "mean_power_w": r["mean_power_w"],
+                "mean_wsm_m": r["mean_wsm_m"],
+                **passed,
+            }
+        )
+    return pd.DataFrame(rows).round(4)

@@ -105,7 +105,7 @@ def plot_front_leg_joint_references(
             ax.plot(actual_time, actual_angles[:, index], color=colour, label=f"{leg} {joint}")
     ax.set_xlabel("time [s]")
     ax.set_ylabel("joint angle [rad]")
-    ax.legend(ncol=2, fontsize="small")
+    legend_outside(ax, ncol=2)
     return ax
 
 
@@ -136,7 +136,7 @@ def plot_group_averages(table: pd.DataFrame, ax: Axes | None = None) -> Axes:
     table.plot.bar(ax=ax, rot=30)
     ax.set_xlabel("")
     ax.set_ylabel("final reward")
-    ax.legend(title="group", fontsize="small")
+    legend_outside(ax, title="group")
     return ax
 
 
@@ -147,7 +147,7 @@ def plot_reward_constituents(shares: pd.DataFrame, ax: Axes | None = None) -> Ax
     ax.set_xlabel("training step")
     ax.set_ylabel("share of |reward|")
     ax.set_ylim(0, 1)
-    ax.legend(fontsize="small", loc="upper right")
+    legend_outside(ax)
     return ax
 
 
@@ -177,6 +177,33 @@ def _axes(ax: Axes | None) -> Axes:
         return ax
     _, new = plt.subplots()
     return new
+
+
+def legend_outside(ax: Axes, **kwargs: Any) -> None:
+    """The Axes' legend to the right of it, where it cannot cover data (``save_figure`` crops
+    to the drawn extent, legend included)."""
+    ax.legend(
+        fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0, **kwargs
+    )
+
+
+def plot_not_yet_run(ax: Axes, missing: list[str], what: str = "") -> Axes:
+    """An empty panel that says which runs it waits for, instead of a panel left out."""
+    ax.set_axis_off()
+    lines = "\n".join(missing[:8]) + (
+        f"\n… and {len(missing) - 8} more" if len(missing) > 8 else ""
+    )
+    ax.text(
+        0.5,
+        0.5,
+        f"not yet run{f': {what}' if what else ''}\n{lines}",
+        ha="center",
+        va="center",
+        fontsize="small",
+        color="0.3",
+        transform=ax.transAxes,
+    )
+    return ax
 
 
 # -- §4.6 walking performance (Figs. 6-9) ------------------------------------------------------
@@ -226,6 +253,20 @@ def _line_style(i: int) -> dict[str, Any]:
     return {"color": f"C{i}", "linestyle": LINE_STYLES[i % len(LINE_STYLES)]}
 
 
+def fell(trace: Trace) -> bool:
+    """Whether the trace's episode ended before its time limit (a fall)."""
+    return str(trace.get("termination_reason", "")) not in ("", "timeout")
+
+
+def _mark_fall(ax: Axes, trace: Trace, t: np.ndarray, y: np.ndarray, color: str) -> None:
+    """A cross and the word "fall" at the last finite point of a curve whose episode fell."""
+    finite = np.flatnonzero(np.isfinite(np.asarray(y, dtype=float)))
+    if fell(trace) and len(finite):
+        i = finite[-1]
+        ax.plot(t[i], y[i], marker="x", markersize=9, markeredgewidth=2, color=color)
+        ax.annotate("fall", (t[i], y[i]), xytext=(4, 4), textcoords="offset points", color=color)
+
+
 def plot_body_state(traces: Mapping[str, Trace], axes=None) -> np.ndarray:
     """Fig. 6(b)/(j): roll, pitch [deg] and CoM height [m] over time, one line per condition
     (``traces`` maps a label to a trace). Returns the three Axes."""
@@ -234,14 +275,14 @@ def plot_body_state(traces: Mapping[str, Trace], axes=None) -> np.ndarray:
         t = np.asarray(trace["time_s"], dtype=float)
         rpy = np.degrees(np.asarray(trace["roll_pitch_yaw_rad"], dtype=float))
         style = _line_style(i)
-        axes[0].plot(t, rpy[:, 0], label=label, **style)
-        axes[1].plot(t, rpy[:, 1], label=label, **style)
-        axes[2].plot(t, _com_height_m(trace), label=label, **style)
+        for ax, y in zip(axes, (rpy[:, 0], rpy[:, 1], _com_height_m(trace)), strict=True):
+            ax.plot(t, y, label=label, **style)
+            _mark_fall(ax, trace, t, y, style["color"])
     for ax, name in zip(axes, ("roll [deg]", "pitch [deg]", "CoM height [m]"), strict=True):
         ax.set_ylabel(name)
     axes[-1].set_xlabel("time [s]")
     if traces:
-        axes[0].legend(fontsize="small", ncol=min(4, len(traces)))
+        legend_outside(axes[0])
     return axes
 
 
@@ -275,7 +316,7 @@ def plot_speed_tracking(
     ax.set_xticks(x, [f"{v:g} m/s" for v in desired])
     ax.set_xlabel("desired speed")
     ax.set_ylabel("average speed [m/s]")
-    ax.legend(fontsize="small")
+    legend_outside(ax)
     return ax
 
 
@@ -300,7 +341,7 @@ def plot_reference_evolution(
         plot_foot_trajectory(
             reference, ax, label=label, show_markers=False, leg=leg, color=shades[i + 1]
         )
-    ax.legend(fontsize="small")
+    legend_outside(ax)
     return ax
 
 
@@ -339,7 +380,7 @@ def plot_foot_paths(
     ax.set_xlabel("foot x from the hip [m]")
     ax.set_ylabel("foot z from the hip [m]")
     ax.set_aspect("equal", adjustable="datalim")
-    ax.legend(fontsize="small", ncol=2)
+    legend_outside(ax)
     return ax
 
 
@@ -353,11 +394,13 @@ def plot_power(
         t = np.asarray(trace["time_s"], dtype=float)
         dt = float(t[1] - t[0]) if len(t) > 1 else 1.0
         window = max(1, round(window_s / dt)) if window_s > 0 else 1
-        ax.plot(t, trailing_mean(trace["power_w"], window), label=label, **_line_style(i))
+        power = trailing_mean(trace["power_w"], window)
+        ax.plot(t, power, label=label, **_line_style(i))
+        _mark_fall(ax, trace, t, power, _line_style(i)["color"])
     ax.set_xlabel("time [s]")
     ax.set_ylabel(f"power [W]{f' (mean over {window_s:g} s)' if window_s > 0 else ''}")
     if traces:
-        ax.legend(fontsize="small")
+        legend_outside(ax)
     return ax
 
 
@@ -366,11 +409,13 @@ def plot_wsm(traces: Mapping[str, Trace], ax: Axes | None = None) -> Axes:
     where fewer than two feet are down). Returns the Axes."""
     ax = _axes(ax)
     for i, (label, trace) in enumerate(traces.items()):
-        ax.plot(trace["time_s"], trace["wsm_m"], label=label, **_line_style(i))
+        t = np.asarray(trace["time_s"], dtype=float)
+        ax.plot(t, trace["wsm_m"], label=label, **_line_style(i))
+        _mark_fall(ax, trace, t, trace["wsm_m"], _line_style(i)["color"])
     ax.set_xlabel("time [s]")
     ax.set_ylabel("WSM [m]")
     if traces:
-        ax.legend(fontsize="small")
+        legend_outside(ax)
     return ax
 
 
@@ -385,7 +430,7 @@ def plot_push_force(trace: Trace, ax: Axes | None = None) -> Axes:
     ax.plot(t, force[:, 1], color="C1", linewidth=1.0, label="F_y")
     ax.set_xlabel("time [s]")
     ax.set_ylabel("push force [N]")
-    ax.legend(fontsize="small")
+    legend_outside(ax)
     return ax
 
 
@@ -396,17 +441,17 @@ def plot_walk_detail(trace: Trace, axes=None) -> np.ndarray:
     axes = _axes_column(axes, 4)
     t = np.asarray(trace["time_s"], dtype=float)
     rpy = np.degrees(np.asarray(trace["roll_pitch_yaw_rad"], dtype=float))
-    axes[0].plot(t, rpy[:, 1], color="C0")
-    axes[0].set_ylabel("pitch [deg]")
-    axes[1].plot(t, rpy[:, 0], color="C1")
-    axes[1].set_ylabel("roll [deg]")
-    axes[2].plot(t, _com_height_m(trace), color="C2", label="CoM")
+    curves = (rpy[:, 1], rpy[:, 0], _com_height_m(trace), np.asarray(trace["power_w"]))
+    for i, (ax, y) in enumerate(zip(axes, curves, strict=True)):
+        ax.plot(t, y, color=f"C{i}", label="CoM" if i == 2 else None)
+        _mark_fall(ax, trace, t, y, f"C{i}")
     if "terrain_height_m" in trace:
         axes[2].plot(t, trace["terrain_height_m"], color="0.4", linestyle="--", label="terrain")
-        axes[2].legend(fontsize="small")
-    axes[2].set_ylabel("height [m]")
-    axes[3].plot(t, trace["power_w"], color="C3")
-    axes[3].set_ylabel("power [W]")
+        legend_outside(axes[2])
+    for ax, name in zip(
+        axes, ("pitch [deg]", "roll [deg]", "height [m]", "power [W]"), strict=True
+    ):
+        ax.set_ylabel(name)
     axes[3].set_xlabel("time [s]")
     return axes
 

@@ -1,12 +1,11 @@
 """Study-level analysis: final reward, success, bootstrap intervals, the claims table."""
 
-import json
-
 import numpy as np
 import pandas as pd
 import pytest
 
-from evogait import analysis
+from evogait import analysis, paper
+from evogait.analysis import Part, StudyData
 from evogait.experiments import FIG5_TERRAINS, make_run_config
 from evogait.store import RunFolder
 from evogait.training import train
@@ -14,9 +13,12 @@ from evogait.training import train
 
 def test_bootstrap_interval_brackets_the_mean():
     values = np.random.default_rng(0).normal(10.0, 1.0, 50)
-    low, high = analysis.bootstrap_interval(values)
+    low, high = analysis.mean_interval(values)
     assert low < values.mean() < high and high - low < 1.0
-    assert np.isnan(analysis.bootstrap_interval(np.array([1.0]))).all()
+    assert np.isnan(analysis.mean_interval(np.array([1.0, 2.0]))).all()  # below MIN_SEEDS
+    assert analysis.mean_interval([3.0, 3.0, 3.0]) == (3.0, 3.0)
+    low, high = analysis.difference_interval([5.0, 6.0, 7.0, 6.5], [1.0, 2.0, 1.5])
+    assert 3.0 < low < 4.9 < high
 
 
 def test_final_window_keeps_late_uncut_episodes():
@@ -33,16 +35,20 @@ def test_final_window_keeps_late_uncut_episodes():
 
 def test_claims_on_an_empty_store_are_not_yet_run(tmp_path):
     table = analysis.claims_table("quick", [0], tmp_path)
-    assert len(table) >= 15
+    assert len(table) == len(paper.CLAIMS)
     assert set(table["verdict"]) == {"not yet run"}
-    assert {"claim", "where", "paper", "ours", "profile", "seeds", "verdict"} == set(table)
+    columns = {"claim", "where", "paper", "ours", "profile", "seeds", "verdict", "shown_in", "key"}
+    assert columns == set(table)
+    assert table.set_index("key").loc["observation_gain_flat", "shown_in"] == (
+        "figures/fig5b_quick.png;notebooks/05_training_rewards_quick.ipynb"
+    )
 
 
 def test_claims_from_smoke_runs_are_labelled_not_a_result(tmp_path):
     for group in (1, 2):
         train(make_run_config(group, "flat", 0, "smoke"), root=tmp_path, progress=False)
     table = analysis.claims_table("smoke", [0], tmp_path)
-    row = table[table["where"] == "§4.3"].iloc[0]
+    row = table.set_index("key").loc["reference_gain_flat"]
     assert row["ours"] is not None and row["verdict"] == "smoke profile: not a result"
     episodes = RunFolder(tmp_path, make_run_config(2, "flat", 0, "smoke").run_id).episodes()
     late = episodes[(episodes["end_step"] > 0.8 * 300) & (episodes["termination_reason"] != "cut")]
@@ -54,63 +60,382 @@ def test_claims_from_smoke_runs_are_labelled_not_a_result(tmp_path):
     assert analysis.final_reward(make_run_config(0, "flat", 0, "smoke"), tmp_path) is None
 
 
-def _walking_claims(tmp_path, numbers: dict) -> pd.DataFrame:
-    """The claims table's §4.6 and Figs. 8-9 rows, from a hand-written walking table."""
-    path = analysis.walking_table_path("quick", tmp_path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(numbers))
-    table = analysis.claims_table("quick", [0], tmp_path)
-    return table[table["where"].str.startswith(("§4.6", "Figs. 8-9"))].set_index("claim")
+# -- verdict rules on hand-made tables (docs/claims.md) ----------------------------------------
+def _run(group, terrain, seed, **values):
+    return {
+        "group": group,
+        "terrain": terrain,
+        "algorithm": "sac",
+        "desired_speed_m_s": 0.5,
+        "pushes": False,
+        "seed": seed,
+        "reward_ceiling": 675.0,
+        "fitness_ceiling": 270.0,
+        "success": False,
+        "final_fitness": np.nan,
+        "early_largest": "unexpected_contact",
+        "late_top_two": "base_motion,velocity",
+        **values,
+    }
 
 
-def _pushed(wsm_m: float, power_w: float, falls: int = 0) -> dict:
-    return {"mean_wsm_m": wsm_m, "mean_power_w": power_w, "falls": falls, "episodes": 10}
+def _judge(key, runs=(), walks=(), parallel=None):
+    data = StudyData("quick", pd.DataFrame(list(runs)), pd.DataFrame(list(walks)), parallel or {})
+    return analysis.judge(paper.claim(key), data)
+
+
+def _rewards(key_groups, terrain, new, old, **extra):
+    g_new, g_old = key_groups
+    return [_run(g_new, terrain, s, final_reward=v, **extra) for s, v in enumerate(new)] + [
+        _run(g_old, terrain, s, final_reward=v, **extra) for s, v in enumerate(old)
+    ]
 
 
 @pytest.mark.parametrize(
-    ("trained_with", "verdict"),
+    ("parts", "verdict"),
     [
-        (_pushed(0.03, 110.0), "reproduced"),  # stabler, power +10 %
-        (_pushed(0.03, 150.0), "partly"),  # stabler, power +50 %
-        (_pushed(0.05, 100.0), "not reproduced"),  # less stable
+        ([Part("a", "holds", "x", 3), Part("b", "holds", "y", 5)], "reproduced"),
+        ([Part("a", "opposite", "x", 3)], "contradicted"),
+        ([Part("a", "holds", "x", 3), Part("b", "opposite", "y", 3)], "partly"),
+        ([Part("a", "short", "x", 3), Part("b", "none", "y", 3)], "partly"),
+        ([Part("a", "none", "x", 3), Part("b", "opposite", "y", 3)], "not reproduced"),
+        ([Part("a", "holds", "x", 3), Part("b", None)], "incomplete: 1 of 2 parts not yet run"),
+        ([Part("a", None), Part("b", None)], "not yet run"),
+        ([Part("a", None, "group 2 not yet run")], "incomplete: 1 of 1 parts not yet run"),
+        ([Part("a", "holds", "x", 1)], "reproduced (1 seed: indicative)"),
+        (
+            [Part("a", "holds", "x", 2), Part("b", "holds", "y", 5)],
+            "reproduced (2 seeds: indicative)",
+        ),
     ],
 )
-def test_push_claim_compares_both_policies_under_the_same_pushes(tmp_path, trained_with, verdict):
-    rows = _walking_claims(
-        tmp_path, {"push_test": {"0.5": _pushed(0.04, 100.0, 2), "pushes": trained_with}}
-    )
-    row = rows.loc["Training with pushes gives a smaller WSM under pushes at similar power"]
+def test_verdict_from_the_parts_of_a_claim(parts, verdict):
+    assert analysis.verdict(parts) == verdict
+
+
+@pytest.mark.parametrize(
+    ("differences", "outcome"),
+    [
+        ([0.20, 0.22, 0.18, 0.21], "holds"),
+        ([0.02, 0.03, 0.025, 0.02], "short"),  # significant but below MIN_EFFECT
+        ([0.30, -0.25, 0.10, -0.05], "none"),  # positive mean, interval across 0: chance
+        ([-0.20, -0.22, -0.18], "opposite"),
+        ([0.0, 0.01, -0.02, 0.0], "none"),
+        ([0.20], "holds"),  # one seed: the mean alone
+        ([-0.06], "opposite"),
+        ([0.03], "none"),
+    ],
+)
+def test_paired_comparison_needs_an_interval_above_zero_and_the_minimum_effect(
+    differences, outcome
+):
+    assert analysis.compare(differences, analysis.MIN_EFFECT)[0] == outcome
+
+
+@pytest.mark.parametrize(
+    ("new", "old", "verdict"),
+    [
+        ([300, 310, 305], [150, 160, 155], "reproduced"),  # +97 %, paper +67 %
+        ([90, 95, 93], [-30, -33, -31], "reproduced"),  # baseline near 0: no relative gain
+        ([200, 201, 202], [160, 161, 162], "partly"),  # +0.06 of the ceiling, but +25 % < 33 %
+        ([150, 170, 140], [160, 150, 150], "not reproduced"),
+        ([100, 101, 102], [200, 201, 202], "contradicted"),
+        ([300], [150], "reproduced (1 seed: indicative)"),
+    ],
+)
+def test_reward_gain_is_paired_over_seeds_against_the_ceiling(new, old, verdict):
+    row = _judge("observation_gain_flat", _rewards((1, 0), "flat", new, old))
     assert row["verdict"] == verdict
-    assert "falls 0 vs 2 of 10" in row["ours"]
+    assert row["seeds"] == len(new)
 
 
-def test_speed_trends_and_the_terrain_claim_wait_for_all_their_runs(tmp_path):
-    some = {t: 100.0 for t in ("flat", "upslope_downstairs")}
-    every = {t: 100.0 for t in FIG5_TERRAINS} | {"up_downstairs": 300.0}
-    rows = _walking_claims(
-        tmp_path,
-        {
-            "mean_power_w": {"0.5": 100.0, "1.5": 300.0, "2.5": 600.0},
-            "mean_wsm_m": {"0.5": 0.04, "1.5": 0.03},
-            "terrain_mean_power_w": some,
-            "terrain_mean_wsm_m": some,
-        },
-    )
-    assert rows.loc["Power rises with speed", "verdict"] == "reproduced"
-    assert rows.loc["Stability falls with speed (WSM rises)", "verdict"] == "not yet run"
-    terrain = rows.loc["Upstairs is the costliest terrain (power and WSM)"]
-    assert terrain["verdict"] == "incomplete: some runs missing"
-    assert "2 of 7 terrains" in terrain["ours"]
+def test_a_gain_over_a_baseline_near_zero_does_not_explode():
+    row = _judge("observation_gain_flat", _rewards((1, 0), "flat", [10.0, 11.0, 12.0], [1, 1, 1]))
+    assert row["verdict"] == "partly"  # +0.015 of the ceiling: ten times the reward, little gain
+    assert "relative gain undefined" in row["ours"]
 
-    rows = _walking_claims(
-        tmp_path,
-        {
-            "terrain_mean_power_w": every,
-            "terrain_mean_wsm_m": {**every, "flat": 999.0},
-            "terrain_measures": {t: {"fell": t == "up_downstairs"} for t in FIG5_TERRAINS},
-        },
-    )
-    terrain = rows.loc["Upstairs is the costliest terrain (power and WSM)"]
-    assert terrain["verdict"] == "partly"  # power is largest upstairs, the WSM on flat ground
-    assert terrain["ours"].startswith("largest power: up_downstairs (300 W); largest WSM: flat")
-    assert terrain["ours"].endswith("; fell within the test: up_downstairs")
+
+def test_reward_gain_on_every_terrain_is_incomplete_until_each_is_run():
+    runs = _rewards((2, 1), "flat", [300, 310, 305], [150, 160, 155])
+    assert _judge("reference_gain_everywhere", runs)["verdict"].startswith("incomplete: 6 of 7")
+    everywhere = [r for t in FIG5_TERRAINS for r in _rewards((2, 1), t, [300] * 3, [100] * 3)]
+    assert _judge("reference_gain_everywhere", everywhere)["verdict"] == "reproduced"
+
+
+@pytest.mark.parametrize(
+    ("successes", "verdict"),
+    [
+        ({t: [True] * 3 for t in paper.COMPLEX_TERRAINS}, "reproduced"),
+        ({t: [False] * 3 for t in paper.COMPLEX_TERRAINS}, "contradicted"),
+        ({t: [True, False, True] for t in paper.COMPLEX_TERRAINS}, "partly"),
+        ({"up_downstairs": [True] * 3}, "incomplete: 5 of 6 parts not yet run"),
+    ],
+)
+def test_success_on_every_complex_terrain(successes, verdict):
+    runs = [_run(2, t, s, success=v) for t, vs in successes.items() for s, v in enumerate(vs)]
+    assert _judge("group2_succeeds_complex", runs)["verdict"] == verdict
+
+
+def test_a_claimed_failure_is_reproduced_by_failing():
+    runs = [_run(0, t, s, success=False) for t in paper.COMPLEX_TERRAINS for s in range(3)]
+    assert _judge("group0_fails_complex", runs)["verdict"] == "reproduced"
+    runs = [_run(0, "flat", s, success=True) for s in range(3)]
+    assert _judge("group0_walks_on_flat", runs)["verdict"] == "reproduced"
+
+
+@pytest.mark.parametrize(
+    ("uniform", "ga", "verdict"),
+    [
+        ([False] * 3, [True] * 3, "reproduced"),
+        ([False] * 3, [False] * 3, "partly"),  # both fail: the failure alone is not the claim
+        ([True] * 3, [True] * 3, "contradicted"),
+        ([True, False, False], [True] * 3, "partly"),
+        ([False] * 3, [], "incomplete: 1 of 1 parts not yet run"),
+    ],
+)
+def test_uniform_updates_fail_where_the_ga_succeeds(uniform, ga, verdict):
+    runs = [_run(3, "up_downslope", s, success=v) for s, v in enumerate(uniform)]
+    runs += [_run(2, "up_downslope", s, success=v) for s, v in enumerate(ga)]
+    assert _judge("uniform_fails_up_downslope", runs)["verdict"] == verdict
+
+
+@pytest.mark.parametrize(
+    ("ga", "uniform", "verdict"),
+    [
+        ([120, 125, 130], [60, 62, 64], "reproduced"),
+        ([60, 62, 64], [120, 125, 130], "contradicted"),
+        ([100, 90, 110], [100, 105, 95], "not reproduced"),
+    ],
+)
+def test_ga_fitness_beats_uniform_updates(ga, uniform, verdict):
+    runs = []
+    for t in ("flat", "up_downslope"):
+        runs += [_run(2, t, s, final_fitness=v, final_reward=0.0) for s, v in enumerate(ga)]
+        runs += [_run(3, t, s, final_fitness=v, final_reward=0.0) for s, v in enumerate(uniform)]
+    assert _judge("ga_fitness_vs_uniform", runs)["verdict"] == verdict
+
+
+@pytest.mark.parametrize(
+    ("won_by_5", "won_by_0", "verdict"),
+    [
+        (5, 1, "reproduced"),
+        (2, 2, "not reproduced"),
+        (1, 4, "contradicted"),
+    ],
+)
+def test_success_count_compares_terrains_won_per_seed(won_by_5, won_by_0, verdict):
+    runs = [
+        _run(g, t, s, success=i < won)
+        for g, won in ((5, won_by_5), (0, won_by_0))
+        for i, t in enumerate(FIG5_TERRAINS)
+        for s in range(3)
+    ]
+    assert _judge("ga_helps_37d", runs)["verdict"] == verdict
+    assert _judge("ga_helps_37d", runs[1:])["seeds"] == 2  # seed 0 of group 5 lacks a terrain
+
+
+def _walk(terrain="flat", speed=0.5, pushes=False, test_pushes=False, seed=0, episode=0, **m):
+    return {
+        "group": 2,
+        "terrain": terrain,
+        "algorithm": "sac",
+        "desired_speed_m_s": speed,
+        "pushes": pushes,
+        "seed": seed,
+        "test_pushes": test_pushes,
+        "episode": episode,
+        "fell": False,
+        "average_speed_m_s": speed,
+        "mean_power_w": 100.0,
+        "mean_wsm_m": 0.04,
+        "steps_climbed": 0,
+        "steps_descended": 0,
+        "slopes_climbed": 0,
+        "slopes_descended": 0,
+        **m,
+    }
+
+
+def _episodes(n=10, noise=0.01, **kw):
+    """``n`` walking episodes whose measures vary by a small relative ``noise``."""
+    jitter = 1 + noise * np.sin(np.arange(n))
+    rows = []
+    for i in range(n):
+        row = _walk(episode=i, **kw)
+        for k in ("mean_power_w", "mean_wsm_m", "average_speed_m_s"):
+            row[k] = row[k] * jitter[i]
+        rows.append(row)
+    return rows
+
+
+@pytest.mark.parametrize(
+    ("speeds", "verdict"),
+    [
+        ({0.5: 0.55, 1.5: 1.6, 2.5: 2.4}, "reproduced (1 seed: indicative)"),
+        ({0.5: 0.55, 1.5: 1.0, 2.5: 2.4}, "partly (1 seed: indicative)"),
+        ({0.5: 0.2, 1.5: 0.5, 2.5: 0.9}, "contradicted (1 seed: indicative)"),
+        ({0.5: 0.55}, "incomplete: 2 of 3 parts not yet run"),
+    ],
+)
+def test_speed_tracking_against_the_paper_speeds(speeds, verdict):
+    walks = [w for v, s in speeds.items() for w in _episodes(speed=v, average_speed_m_s=s / v)]
+    for w in walks:  # _episodes scales the given speed: undo it to get s per episode
+        w["average_speed_m_s"] *= w["desired_speed_m_s"]
+    assert _judge("speed_tracking", walks=walks)["verdict"] == verdict
+
+
+@pytest.mark.parametrize(
+    ("powers", "verdict"),
+    [
+        ((100, 200, 300), "reproduced"),
+        ((100, 200, 190), "partly"),
+        ((300, 200, 100), "contradicted"),
+        ((100, 100, 100), "not reproduced"),
+        ((100, 101, 102), "partly"),  # a steady rise, but below RELATIVE_EFFECT
+    ],
+)
+def test_power_rises_with_speed_paired_over_episodes(powers, verdict):
+    walks = [
+        w
+        for v, p in zip(paper.AVERAGE_SPEEDS_M_S, powers, strict=True)
+        for s in range(3)
+        for w in _episodes(speed=v, seed=s, mean_power_w=p)
+    ]
+    assert _judge("power_rises_with_speed", walks=walks)["verdict"] == verdict
+
+
+@pytest.mark.parametrize(
+    ("wsm", "power", "verdict"),
+    [
+        (0.03, 110.0, "reproduced (1 seed: indicative)"),
+        (0.03, 150.0, "partly (1 seed: indicative)"),  # stabler at +50 % power
+        (0.05, 100.0, "contradicted (1 seed: indicative)"),
+        (0.0402, 100.0, "not reproduced (1 seed: indicative)"),
+    ],
+)
+def test_push_claim_compares_both_policies_under_the_same_pushes(wsm, power, verdict):
+    walks = _episodes(pushes=False, test_pushes=True)
+    walks += _episodes(pushes=True, test_pushes=True, mean_wsm_m=wsm / 0.04, mean_power_w=power)
+    for w in walks:
+        w["mean_wsm_m"] *= 0.04 if w["pushes"] else 1.0
+        w["mean_power_w"] *= 1.0 if w["pushes"] else 1.0
+    row = _judge("pushes_stabler", walks=walks)
+    assert row["verdict"] == verdict
+    assert "falls 0 vs 0 of 10" in row["ours"]
+
+
+@pytest.mark.parametrize(
+    ("through", "falls", "verdict"),
+    [(9, 1, "reproduced"), (5, 0, "partly"), (0, 10, "contradicted")],
+)
+def test_walking_through_the_combined_terrain(through, falls, verdict):
+    walks = [
+        _walk(
+            "upslope_downstairs",
+            seed=i % 3,
+            episode=i,
+            fell=i >= 10 - falls,
+            slopes_climbed=1,
+            steps_descended=3 if i < through else 0,
+        )
+        for i in range(10)
+    ]
+    assert _judge("walks_upslope_downstairs", walks=walks)["verdict"] == verdict
+
+
+def _terrain_walks(power, wsm, fell=()):
+    return [
+        w
+        for t in FIG5_TERRAINS
+        for w in _episodes(terrain=t, mean_power_w=power.get(t, 100.0), fell=t in fell)
+        for w in [{**w, "mean_wsm_m": w["mean_wsm_m"] * wsm.get(t, 1.0)}]
+    ]
+
+
+@pytest.mark.parametrize(
+    ("power", "wsm", "fell", "verdict"),
+    [
+        ({"up_downstairs": 300}, {"upstairs_downslope": 2.0}, (), "reproduced"),
+        ({"up_downstairs": 300}, {"flat": 2.0}, (), "partly"),
+        ({"flat": 300}, {"slope_20": 2.0}, (), "contradicted"),
+        # the highest power and WSM come from a fall: left out, nothing upstairs is left
+        (
+            {"up_downstairs": 900, "upstairs_downslope": 900},
+            {"up_downstairs": 9.0, "upstairs_downslope": 9.0},
+            ("up_downstairs", "upstairs_downslope"),
+            "not reproduced (1 seed: indicative)",
+        ),
+    ],
+)
+def test_upstairs_costliest_leaves_out_falls(power, wsm, fell, verdict):
+    row = _judge("upstairs_costliest", walks=_terrain_walks(power, wsm, fell))
+    assert row["verdict"].split(" (")[0] == verdict.split(" (")[0]
+    if fell:
+        assert "left out (falls): up_downstairs, upstairs_downslope" in row["ours"]
+
+
+def test_upstairs_costliest_waits_for_every_terrain():
+    walks = [w for w in _terrain_walks({}, {}) if w["terrain"] != "slope_20"]
+    row = _judge("upstairs_costliest", walks=walks)
+    assert row["verdict"] == "incomplete: 2 of 2 parts not yet run"
+    assert "1 of 7 terrains not yet tested" in row["ours"]
+
+
+@pytest.mark.parametrize(
+    ("rewards", "verdict"),
+    [
+        ({"sac": 500, "ddpg": 300, "td3": 10}, "reproduced"),
+        ({"sac": 500, "ddpg": 10, "td3": 300}, "partly"),
+        ({"sac": 10, "ddpg": 300, "td3": 500}, "contradicted"),
+    ],
+)
+def test_algorithm_order(rewards, verdict):
+    runs = [
+        _run(2, "flat", s, algorithm=a, final_reward=r + s)
+        for a, r in rewards.items()
+        for s in range(3)
+    ]
+    assert _judge("algorithm_order", runs)["verdict"] == verdict
+
+
+@pytest.mark.parametrize(
+    ("ratios", "verdict"),
+    [
+        ({"flat": 0.5, "upslope_downstairs": 0.45}, "reproduced"),
+        ({"flat": 0.5, "upslope_downstairs": 0.8}, "partly"),
+        ({"flat": 1.0, "upslope_downstairs": 0.97}, "contradicted"),
+        ({"flat": 0.5}, "incomplete: 1 of 2 parts not yet run"),
+    ],
+)
+def test_parallel_speedup(ratios, verdict):
+    measured = {
+        t: {"single_s": 100.0, "parallel_s": 100.0 * r, "agents": 2, "seeds": 3}
+        for t, r in ratios.items()
+    }
+    assert _judge("parallel_halves_time", parallel=measured)["verdict"] == verdict
+
+
+@pytest.mark.parametrize(
+    ("early", "verdict"),
+    [
+        (["unexpected_contact"] * 3, "reproduced"),
+        (["unexpected_contact", "energy", "unexpected_contact"], "partly"),
+        (["energy"] * 3, "not reproduced"),
+    ],
+)
+def test_reward_constituents_over_seeds(early, verdict):
+    runs = [
+        _run(2, t, s, early_largest=e, final_reward=0.0)
+        for t in ("flat", "upslope_downstairs")
+        for s, e in enumerate(early)
+    ]
+    assert _judge("reward_constituents", runs)["verdict"] == verdict
+
+
+def test_every_kind_of_claim_has_a_judge_and_every_claim_a_known_kind():
+    assert set(analysis.JUDGES) == set(paper.CLAIM_KINDS)
+    assert len({c.key for c in paper.CLAIMS}) == len(paper.CLAIMS)
+    with pytest.raises(ValueError, match="unknown kind"):
+        paper.Claim("x", "x", "x", "x", "guess")
+    with pytest.raises(KeyError, match="observation_gain_flat"):
+        paper.claim("nonexistent")

@@ -252,30 +252,44 @@ def test_missing_and_incomplete_runs_are_clear_errors(tmp_path):
     assert not (tmp_path / "x.gif").exists()
 
 
-def test_record_numbers_merges_into_one_json_object(tmp_path):
-    path = tmp_path / "tables" / "walking_smoke.json"
-    evaluation.record_numbers(path, {"mean_power_w": {"0.5": 100.0}, "speed": np.float64(0.5)})
-    merged = evaluation.record_numbers(path, {"terrain_mean_wsm_m": {"flat": math.nan}})
-    assert merged == {
-        "mean_power_w": {"0.5": 100.0},
-        "speed": 0.5,
-        "terrain_mean_wsm_m": {"flat": None},
-    }
-    assert json.loads(path.read_text()) == merged
-    path.write_text("[1, 2]")
-    with pytest.raises(CorruptRunError, match="JSON object"):
-        evaluation.record_numbers(path, {"a": 1})
+def test_walking_records_are_kept_in_the_store_and_reused(smoke_store, monkeypatch):
+    root, config = smoke_store
+    settings = evaluation.WalkingTestSettings(episodes=2, duration_s=0.4)
+    assert evaluation.walking_record(config, root, settings, compute=False) is None
+    record = evaluation.walking_record(config, root, settings)
+    path = evaluation.walking_folder(config, root) / f"{settings.name(config)}.json"
+    assert path.name == "test-e2-d0.4s-pushes_off.json" and path.exists()
+    assert record["per_episode"][0].keys() >= {"fell", "mean_power_w", "mean_wsm_m"}
+    trace = evaluation.walking_trace(config, root, duration_s=0.4)
+
+    def no_simulation(*args, **kwargs):
+        raise AssertionError("simulated again")
+
+    monkeypatch.setattr(evaluation, "walking_test", no_simulation)
+    monkeypatch.setattr(evaluation, "evaluate_run", no_simulation)
+    assert evaluation.walking_record(config, root, settings, compute=False) == record
+    again = evaluation.walking_trace(config, root, duration_s=0.4)
+    assert set(again) == set(trace)
+    np.testing.assert_array_equal(again["power_w"], trace["power_w"])
+    assert str(again["termination_reason"]) == str(trace["termination_reason"])
+    stale = {**json.loads(path.read_text()), "policy_sha256": "another policy"}
+    path.write_text(json.dumps(stale))
+    assert evaluation.walking_record(config, root, settings, compute=False) is None
+    with pytest.raises(AssertionError, match="simulated again"):
+        evaluation.walking_record(config, root, settings)
+    with pytest.raises(ValueError, match="at least 1 episode"):
+        evaluation.WalkingTestSettings(episodes=0)
 
 
 def test_the_evaluate_command_writes_only_when_asked(smoke_store, capsys):
-    root, _ = smoke_store
-    table = root / "tables" / "walking_test_smoke.json"
+    root, config = smoke_store
+    record = evaluation.walking_folder(config, root) / "test-e1-d0.2s-pushes_off.json"
     args = ["evaluate", "--group", "2", "--results", str(root), "--episodes", "1"]
     assert main([*args, "--duration", "0.2"]) == 0
-    assert not table.exists()
+    assert not record.exists()
     assert json.loads(capsys.readouterr().out)["episodes"] == 1
     assert main([*args, "--duration", "0.2", "--record"]) == 0
-    assert list(json.loads(table.read_text())) == [make_run_config(2, "flat", 0, "smoke").run_id]
+    assert json.loads(record.read_text())["run_id"] == config.run_id
 
 
 @pytest.mark.parametrize(

@@ -1,55 +1,76 @@
-"""What `make reproduce PROFILE=smoke` leaves in its store: the walking notebooks' table that the
-claims notebook reads, and every Fig. 6-9 panel. `make test` runs these checks on the store its
-smoke reproduce made (``EVOGAIT_SMOKE_STORE``), so no notebook runs twice for them; without that
-variable they are skipped."""
+"""What `make reproduce PROFILE=smoke` leaves in its store: the walking tests and traces that
+the walking notebooks recorded through the library, every Fig. 5-11 panel, the gait videos, and
+a claims table whose every link points at a file of the store. `make test` runs these checks on
+the store its smoke reproduce made (``EVOGAIT_SMOKE_STORE``), so no notebook runs twice for
+them; without that variable they are skipped."""
 
 import json
 import os
 from pathlib import Path
 
+import pandas as pd
 import pytest
 from PIL import Image
 
-from evogait.experiments import FIG5_TERRAINS
+from evogait import evaluation
+from evogait.experiments import FIG5_TERRAINS, make_run_config
 
 STORE = os.environ.get("EVOGAIT_SMOKE_STORE")
 pytestmark = pytest.mark.skipif(not STORE, reason="needs EVOGAIT_SMOKE_STORE (make test sets it)")
 
 
-@pytest.fixture(scope="module")
-def walking():
-    return json.loads((Path(STORE) / "tables" / "walking_smoke.json").read_text())
+def _table(name: str) -> pd.DataFrame:
+    return pd.read_csv(Path(STORE) / "tables" / f"{name}.csv")
 
 
-def test_the_walking_table_has_every_condition(walking):
-    assert walking["walking_not_yet_run"] == []
-    assert set(walking["speed_tracking"]) == {"0.5", "1.5", "2.5"}
-    assert all(v > 0 for v in walking["speed_tracking"].values())
-    assert set(walking["mean_power_w"]) == {"0.5", "1.5", "2.5", "pushes", "upslope_downstairs"}
-    assert set(walking["mean_wsm_m"]) == set(walking["mean_power_w"])
-    assert [r["paper"] for r in walking["speed_tracking_table"]] == [0.59, 1.64, 2.49]
-    assert set(walking["push_test"]) == {"0.5", "pushes"}
-    assert all(r["pushes"] and r["episodes"] == 10 for r in walking["push_test"].values())
-    assert set(walking["terrain_mean_power_w"]) == set(FIG5_TERRAINS)
-    assert walking["terrain_not_yet_run"] == []
+def test_the_walking_tables_have_every_condition():
+    walking = _table("walking_smoke").set_index("condition")
+    conditions = {"0.5 m/s", "1.5 m/s", "2.5 m/s", "0.5 m/s, pushes", "upslope_downstairs"}
+    assert set(walking.index) == conditions
+    assert "not yet run" not in set(walking["run_id"])
+    assert (walking["mean_speed_m_s"] > 0).all()
+    assert walking.loc["0.5 m/s, pushes", "test"] == "10 × 6 s, pushes"
+    terrains = _table("terrain_walking_smoke")
+    assert set(terrains["condition"]) == set(FIG5_TERRAINS)
+    assert (terrains["run_id"] != "not yet run").all()
 
 
-def test_every_walking_panel_is_drawn():
+def test_walking_records_are_in_the_store_for_the_claims():
+    for terrain in FIG5_TERRAINS:
+        config = make_run_config(2, terrain, 0, "smoke")
+        record = evaluation.walking_record(config, STORE, compute=False)
+        assert record is not None and record["episodes"] == 10 and record["duration_s"] == 6.0
+    plain = make_run_config(2, "flat", 0, "smoke")
+    pushed = evaluation.walking_record(plain, STORE, evaluation.STUDY_PUSH_TEST, compute=False)
+    assert pushed is not None and pushed["pushes"]
+
+
+def test_every_figure_panel_is_drawn():
     figures = {p.stem for p in (Path(STORE) / "figures").glob("*.png")}
     expected = {f"fig6{c}_flat_smoke" for c in "abcdefgh"}
     expected |= {f"fig6{c}_upslope_downstairs_smoke" for c in "ijklmn"}
     expected |= {"fig7_upslope_downstairs_smoke", "fig8_terrain_power_smoke"}
-    expected |= {"fig9_terrain_wsm_smoke"}
+    expected |= {"fig9_terrain_wsm_smoke", "fig11_smoke"}
+    expected |= {f"fig5{c}_smoke" for c in "bcdef"}
     assert expected <= figures
 
 
-def test_every_terrain_video_is_in_the_store(walking):
-    assert set(walking["terrain_videos"]) == set(FIG5_TERRAINS)
-    for terrain, video in walking["terrain_videos"].items():
-        assert video["path"] == f"videos/{walking['terrain_runs'][terrain]}.gif"
-        path = Path(STORE) / video["path"]  # relative to the store: the store can move
-        with Image.open(path) as gif:
-            assert gif.n_frames == video["frames"] > 0
+def test_every_terrain_video_is_in_the_store():
+    for terrain in FIG5_TERRAINS:
+        config = make_run_config(2, terrain, 0, "smoke")
+        note = json.loads((evaluation.walking_folder(config, STORE) / "video.json").read_text())
+        with Image.open(Path(STORE) / "videos" / f"{config.run_id}.gif") as gif:
+            assert gif.n_frames == note["frames"] > 0
+
+
+def test_every_claim_links_to_files_of_the_store():
+    claims = _table("claims_smoke")
+    assert set(claims["verdict"]) <= {"smoke profile: not a result", "not yet run"}
+    for row in claims.itertuples():
+        links = [] if pd.isna(row.shown_in) else row.shown_in.split(";")
+        assert links or row.key == "parallel_halves_time", row.key
+        for link in links:
+            assert (Path(STORE) / link).exists(), f"{row.key}: {link}"
 
 
 def test_rendered_notebooks_say_smoke_is_not_a_result():
