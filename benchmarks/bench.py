@@ -255,7 +255,7 @@ def _framework_rate(config, workers: int) -> tuple[float, int]:
         start = time.perf_counter()
         trainer.run()
         rate = TRAIN_STEPS / (time.perf_counter() - start)
-        ec = trainer.ec_transitions
+        ec = trainer.updater.transitions
         trainer.close()
     return rate, ec
 

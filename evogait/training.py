@@ -32,24 +32,16 @@ from stable_baselines3.common.noise import NormalActionNoise
 from stable_baselines3.common.vec_env import DummyVecEnv
 from tqdm import tqdm
 
+from . import checkpoint
 from .env import EnvConfig, QuadrupedEnv
-from .evolution import EvolutionaryOptimizer
 from .experiments import RunConfig
-from .fitness import FitnessEvaluator, Policy
+from .fitness import FitnessEvaluator
 from .reference import ReferenceGenerator
+from .reference_update import ReferenceUpdater
 from .rewards import RewardWeights
 from .robot import get_robot
 from .sac import FastSAC
-from .store import (
-    CorruptRunError,
-    RunFolder,
-    read_arrays,
-    read_json,
-    read_table,
-    write_arrays,
-    write_json,
-    write_table,
-)
+from .store import CorruptRunError, RunFolder, read_json, read_table, write_json, write_table
 
 ACTIVATIONS = {"tanh": torch.nn.Tanh, "relu": torch.nn.ReLU}
 Learner = SAC | TD3
@@ -149,7 +141,7 @@ class EpisodeRecorder(BaseCallback):
             "length": self.length,
             "distance_m": end_x - self.start_x,
             "termination_reason": reason,
-            "reference_update": self.trainer.reference_update,
+            "reference_update": self.trainer.updater.updates,
         }
         row["mean_speed_m_s"] = row["distance_m"] / duration
         row.update({f"reward_{k}": v for k, v in self.sums.items()})
@@ -191,27 +183,26 @@ class Trainer:
         self.progress = progress
         torch.set_num_threads(config.torch_threads)
         self._seed_everything(config.seed)
-        self.reference = base_reference(config)
-        self.train_env = DummyVecEnv([lambda: QuadrupedEnv(config.env, self.reference)])
+        reference = base_reference(config)
+        self.train_env = DummyVecEnv([lambda: QuadrupedEnv(config.env, reference)])
         self.train_env.seed(config.seed)
-        self.ec_env = QuadrupedEnv(fitness_env_config(config), self.reference)
+        self.ec_env = QuadrupedEnv(fitness_env_config(config), reference)
         self.ec_env.reset(seed=config.seed + 1)
         self.model = make_model(config, self.train_env)
-        self.optimizer: EvolutionaryOptimizer | None = None
-        if config.update is not None:
-            self.optimizer = config.update.make_optimizer(config.seed)
         self.episodes: list[dict[str, Any]] = []
-        self.candidates: list[dict[str, Any]] = []
-        self.references: list[dict[str, Any]] = []
-        self.reference_update = 0
         self.last_return: float | None = None
-        self.ec_transitions = 0
         self.wall_time_s = 0.0
         self.recorder = EpisodeRecorder(self)
         self._bar: tqdm | None = None
         self._update_steps: list[int] = []
         # last: its worker processes must not outlive a constructor that failed before it
-        self.fitness = FitnessEvaluator(config, self.ec_env, self.reference, fitness_workers)
+        self.fitness = FitnessEvaluator(config, self.ec_env, reference, fitness_workers)
+        self.updater = ReferenceUpdater(config, reference, self.fitness)
+
+    @property
+    def reference(self) -> ReferenceGenerator:
+        """The reference the policy trains on now (the updater's)."""
+        return self.updater.reference
 
     @property
     def replay_buffer(self) -> ReplayBuffer:
@@ -288,183 +279,38 @@ class Trainer:
         self.model._last_obs = None
 
     # -- Algorithm 1 and 2 --------------------------------------------------------------------
-    def _fitness_policy(self) -> Policy:
-        """The frozen policy of fitness episodes (Algorithm 2). Under the ``paired`` rule its
-        deterministic action; under the ``paper`` rule SAC samples its action (DDPG and TD3 add
-        their exploration noise)."""
-        assert self.config.update is not None
-        paired = self.config.update.selection == "paired"
-        deterministic = paired or self.config.algorithm != "sac"
-        noise = None if paired else self.model.action_noise
-
-        def act(obs: np.ndarray) -> np.ndarray:
-            action, _ = self.model.predict(obs, deterministic=deterministic)
-            if noise is not None:
-                action = np.clip(action + noise(), -1.0, 1.0)
-            return action
-
-        return act
-
-    def _evaluate(self, step, phase, generation, indices, candidates) -> np.ndarray:
-        """Evaluate candidates (parameters, start seed; seed None: the environment's own
-        generator), add their transitions to the replay buffer in order, and record each in
-        the candidates table. Returns their fitness."""
-        episodes = self.fitness.evaluate(self.model, candidates, self._fitness_policy())
-        for index, (parameters, start_seed), episode in zip(
-            indices, candidates, episodes, strict=True
-        ):
-            episode.add_to(self.replay_buffer)
-            self.ec_transitions += episode.steps
-            self.candidates.append(
-                {
-                    "update": self.reference_update,
-                    "step": step,
-                    "phase": phase,
-                    "generation": generation,
-                    "candidate": index,
-                    "start_seed": -1 if start_seed is None else start_seed,
-                    "fitness": episode.fitness,
-                    "transitions": episode.steps,
-                    **{f"v{k}": float(v) for k, v in enumerate(parameters)},
-                }
-            )
-        return np.array([e.fitness for e in episodes])
-
     def update_reference(self, step: int) -> None:
-        """Algorithm 1: baseline, N_EC_episode generations of N candidates, then the run's
-        selection rule decides whether the best replaces the reference; the training
-        environment then uses the accepted reference. Every decision and its margin goes to
-        ``references.json``."""
-        assert self.optimizer is not None and self.config.update is not None
-        settings = self.config.update
-        paired = settings.selection == "paired"
-        self.reference_update += 1
-        current = self.reference.parameter_vector
-        search_seed = self._start_seed(0, 0) if paired else None
-        baseline = float(self._evaluate(step, "baseline", -1, [-1], [(current, search_seed)])[0])
-        self.optimizer.set_best(current, baseline)
-        population, fitness = None, None
-        for generation in range(self.config.schedule.ec_generations):
-            population = self.optimizer.ask()
-            fitness = self._evaluate(
-                step,
-                "search",
-                generation,
-                range(len(population)),
-                [(candidate, search_seed) for candidate in population],
-            )
-            self.optimizer.tell(fitness)
-        record: dict[str, Any] = {
-            "update": self.reference_update,
-            "step": step,
-            "selection": settings.selection,
-            "baseline_fitness": baseline,
-            "best_fitness": self.optimizer.best_fitness,
-        }
-        if paired:
-            chosen, gains = self._reevaluate(step, current, population, fitness)
-            accepted = bool(np.all(gains > 0))
-            record |= {"gains": gains.tolist(), "margin": float(gains.mean())}
-            record["margin_min"] = float(gains.min())
-        else:
-            chosen = self.optimizer.best_parameters
-            accepted = bool(self.optimizer.best_fitness > baseline)
-            record["margin"] = self.optimizer.best_fitness - baseline
-        if accepted:
-            self.reference = self.reference.with_parameters(chosen)
+        """Algorithm 1 with the policy frozen (``ReferenceUpdater.update``); the training
+        environment then uses the reference it leaves."""
+        if self.updater.update(step, self.model, self.replay_buffer):
             self.training_env.set_reference(self.reference)
-        record |= {"accepted": accepted, "parameters": self.reference.parameter_vector.tolist()}
-        self.references.append(record)
-
-    def _reevaluate(self, step, current, population, fitness) -> tuple[np.ndarray, np.ndarray]:
-        """The ``paired`` rule's second look: the best distinct candidates of the last
-        generation and the current reference, each from the same fresh start states. Returns the
-        candidate with the best mean and its gains over the current reference, start by start."""
-        settings = self.config.update
-        assert settings is not None
-        order = np.argsort(-fitness, kind="stable")
-        shortlist: list[np.ndarray] = []
-        for i in order:
-            if not any(np.array_equal(population[i], c) for c in shortlist):
-                shortlist.append(population[i])
-            if len(shortlist) == settings.reevaluated_candidates:
-                break
-        seeds = [self._start_seed(1, r) for r in range(settings.reevaluation_starts)]
-        ranks = [-1, *range(len(shortlist))]
-        returns = self._evaluate(
-            step,
-            "reevaluation",
-            -1,
-            [rank for rank in ranks for _ in seeds],
-            [(c, s) for c in [current, *shortlist] for s in seeds],
-        ).reshape(len(ranks), len(seeds))
-        best = int(np.argmax(returns[1:].mean(axis=1)))
-        return shortlist[best], returns[1 + best] - returns[0]
-
-    def _start_seed(self, purpose: int, index: int) -> int:
-        """A start-state seed drawn from (run seed, update, purpose, index): the search's shared
-        start (purpose 0) and the re-evaluation's fresh starts (purpose 1)."""
-        sequence = np.random.SeedSequence(
-            self.config.seed, spawn_key=(self.reference_update, purpose, index)
-        )
-        return int(sequence.generate_state(1)[0])
 
     # -- store --------------------------------------------------------------------------------
     def _write_tables(self) -> None:
         write_table(self.folder.file(RunFolder.EPISODES), self.episodes)
-        write_table(self.folder.file(RunFolder.CANDIDATES), self.candidates)
-        write_json(self.folder.file(RunFolder.REFERENCES), self.references)
+        write_table(self.folder.file(RunFolder.CANDIDATES), self.updater.candidates)
+        write_json(self.folder.file(RunFolder.REFERENCES), self.updater.records)
 
     def checkpoint(self) -> None:
         """Everything needed to continue bit-identically, swapped in as one folder."""
         self._write_tables()
 
         def write(folder):
-            torch.save(
-                {
-                    "policy": self.model.policy.state_dict(),
-                    "actor_optimizer": self.model.actor.optimizer.state_dict(),
-                    "critic_optimizer": self.model.critic.optimizer.state_dict(),
-                    "torch_rng": torch.get_rng_state(),
-                },
-                folder / "learner.pt",
-            )
-            buffer = self.replay_buffer
-            filled = buffer.buffer_size if buffer.full else buffer.pos
-            write_arrays(
-                folder / "replay.npz",
-                {
-                    name: getattr(buffer, name)[:filled]
-                    for name in (
-                        "observations",
-                        "next_observations",
-                        "actions",
-                        "rewards",
-                        "dones",
-                        "timeouts",
-                    )
-                },
-            )
-            train_env = self.training_env
+            checkpoint.save_learner(self.model, folder)
             state = {
                 "num_timesteps": self.model.num_timesteps,
                 "n_updates": self.model._n_updates,
                 "episode_num": self.model._episode_num,
-                "buffer_pos": buffer.pos,
-                "buffer_full": buffer.full,
-                "numpy_global_rng": _numpy_global_state(),
-                "python_rng": _python_state(),
+                **checkpoint.save_buffer(self.replay_buffer, folder),
+                **checkpoint.global_random_states(),
                 "action_space_rng": self.model.action_space.np_random.bit_generator.state,
-                "train_env_rng": train_env.np_random.bit_generator.state,
+                "train_env_rng": self.training_env.np_random.bit_generator.state,
                 "ec_env_rng": self.ec_env.np_random.bit_generator.state,
-                "optimizer": None if self.optimizer is None else self.optimizer.state_dict(),
-                "reference_parameters": self.reference.parameter_vector.tolist(),
-                "reference_update": self.reference_update,
-                "ec_transitions": self.ec_transitions,
+                **self.updater.state_dict(),
                 "rows": {
                     "episodes": len(self.episodes),
-                    "candidates": len(self.candidates),
-                    "references": len(self.references),
+                    "candidates": len(self.updater.candidates),
+                    "references": len(self.updater.records),
                 },
                 "wall_time_s": self.wall_time_s,
             }
@@ -481,38 +327,25 @@ class Trainer:
         if folder is None:
             return
         state = read_json(folder / "state.json")
-        try:
-            learner = torch.load(folder / "learner.pt", weights_only=True)
-        except (OSError, RuntimeError) as e:
-            raise CorruptRunError(f"{folder / 'learner.pt'} is unreadable ({e})") from None
-        self.model.policy.load_state_dict(learner["policy"])
-        self.model.actor.optimizer.load_state_dict(learner["actor_optimizer"])
-        self.model.critic.optimizer.load_state_dict(learner["critic_optimizer"])
-        torch.set_rng_state(learner["torch_rng"])
-        buffer = self.replay_buffer
-        for name, values in read_arrays(folder / "replay.npz").items():
-            getattr(buffer, name)[: len(values)] = values
-        buffer.pos, buffer.full = state["buffer_pos"], state["buffer_full"]
+        checkpoint.load_learner(self.model, folder)
+        checkpoint.load_buffer(self.replay_buffer, folder, state)
         self.model.num_timesteps = state["num_timesteps"]
         self.model._n_updates = state["n_updates"]
         self.model._episode_num = state["episode_num"]
-        np.random.set_state(_numpy_global_from(state["numpy_global_rng"]))  # noqa: NPY002
-        random.setstate(_python_from(state["python_rng"]))
+        checkpoint.load_global_random_states(state)
         self.model.action_space.np_random.bit_generator.state = state["action_space_rng"]
         self.training_env.np_random.bit_generator.state = state["train_env_rng"]
         self.ec_env.np_random.bit_generator.state = state["ec_env_rng"]
         self.train_env._reset_seeds()  # the restored generator, not the seed, drives resets
-        if self.optimizer is not None:
-            self.optimizer.load_state_dict(state["optimizer"])
-        self.reference = self.reference.with_parameters(np.array(state["reference_parameters"]))
-        self.training_env.set_reference(self.reference)
-        self.reference_update = state["reference_update"]
-        self.ec_transitions = state["ec_transitions"]
-        self.wall_time_s = state["wall_time_s"]
         rows = state["rows"]
+        self.updater.load_state_dict(
+            state,
+            _rows(self.folder.file(RunFolder.CANDIDATES), rows["candidates"]),
+            self.folder.references()[: rows["references"]],
+        )
+        self.training_env.set_reference(self.reference)
+        self.wall_time_s = state["wall_time_s"]
         self.episodes = _rows(self.folder.file(RunFolder.EPISODES), rows["episodes"])
-        self.candidates = _rows(self.folder.file(RunFolder.CANDIDATES), rows["candidates"])
-        self.references = self.folder.references()[: rows["references"]]
         self.model._last_obs = None
 
     def finalise(self) -> dict[str, Any]:
@@ -532,8 +365,8 @@ class Trainer:
             "run_id": self.folder.run_id,
             "training_steps": self.model.num_timesteps,
             "episodes": len(self.episodes),
-            "reference_updates": self.reference_update,
-            "ec_transitions": self.ec_transitions,
+            "reference_updates": self.updater.updates,
+            "ec_transitions": self.updater.transitions,
             "replay_buffer_size": self.replay_buffer.size(),
             "mean_return_last_10": float(np.mean(tail)) if tail else None,
             "wall_time_s": round(self.wall_time_s, 1),
@@ -580,32 +413,6 @@ def train(config: RunConfig, root=None, progress: bool = True, fitness_workers=1
             if trainer is not None:
                 trainer.close()
     return folder
-
-
-# -- JSON forms of the random generators' states ----------------------------------------------
-def _numpy_global_state() -> dict[str, Any]:
-    state = cast(tuple, np.random.get_state())  # noqa: NPY002
-    name, keys, pos, has_gauss, cached = state
-    return {
-        "name": name,
-        "keys": keys.tolist(),
-        "pos": pos,
-        "has_gauss": has_gauss,
-        "cached": cached,
-    }
-
-
-def _numpy_global_from(s: dict[str, Any]) -> tuple:
-    return (s["name"], np.array(s["keys"], dtype=np.uint32), s["pos"], s["has_gauss"], s["cached"])
-
-
-def _python_state() -> list:
-    version, internal, gauss = random.getstate()
-    return [version, list(internal), gauss]
-
-
-def _python_from(s: list) -> tuple:
-    return (s[0], tuple(s[1]), s[2])
 
 
 def _jsonable(value: Any) -> Any:

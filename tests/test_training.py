@@ -64,8 +64,8 @@ def test_reference_update_locks_the_policy_and_fills_the_buffer(tmp_path):
     trainer.update_reference(100)
     after = trainer.model.policy.state_dict()
     assert all(torch.equal(before[k], after[k]) for k in before)  # bit-equal
-    added = sum(c["transitions"] for c in trainer.candidates)
-    assert trainer.model.replay_buffer.size() == size + added == size + trainer.ec_transitions
+    added = sum(c["transitions"] for c in trainer.updater.candidates)
+    assert trainer.model.replay_buffer.size() == size + added == size + trainer.updater.transitions
     trainer.close()
 
 
@@ -194,7 +194,7 @@ def test_common_random_numbers_give_identical_fitness(tmp_path):
     """``paired``: the same start seed gives the same fitness, another seed another start."""
     trainer = _trainer_before_first_update(tmp_path)
     v = trainer.reference.parameter_vector
-    policy = trainer._fitness_policy()
+    policy = trainer.updater.fitness_policy(trainer.model)
     first, again, other = trainer.fitness.evaluate(trainer.model, [(v, 7), (v, 7), (v, 8)], policy)
     assert (first.fitness, first.steps) == (again.fitness, again.steps)
     np.testing.assert_array_equal(first.observations, again.observations)
