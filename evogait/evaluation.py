@@ -576,4 +576,5 @@ def walking_summary(records: Mapping[str, Mapping[str, Any] | None]) -> pd.DataF
                 **passed,
             }
         )
-    return pd.DataFrame(rows).round(4)
+    table = pd.DataFrame(rows).round(4)
+    return table.astype({"falls": "Int64"}) if "falls" in table else table
