@@ -205,6 +205,7 @@ def test_uniform_updates_fail_where_the_ga_succeeds(uniform, ga, verdict):
         ([120, 125, 130], [60, 62, 64], "reproduced"),
         ([60, 62, 64], [120, 125, 130], "contradicted"),
         ([100, 90, 110], [100, 105, 95], "not reproduced"),
+        ([64, 66, 68], [60, 62, 64], "partly"),  # +4 every seed: 0.015 of the ceiling 270
     ],
 )
 def test_ga_fitness_beats_uniform_updates(ga, uniform, verdict):
@@ -213,6 +214,8 @@ def test_ga_fitness_beats_uniform_updates(ga, uniform, verdict):
         runs += [_run(2, t, s, final_fitness=v, final_reward=0.0) for s, v in enumerate(ga)]
         runs += [_run(3, t, s, final_fitness=v, final_reward=0.0) for s, v in enumerate(uniform)]
     assert _judge("ga_fitness_vs_uniform", runs)["verdict"] == verdict
+    flat_only = [r for r in runs if r["terrain"] == "flat"]
+    assert _judge("ga_fitness_vs_uniform", flat_only)["verdict"].startswith("incomplete: 1 of 2")
 
 
 @pytest.mark.parametrize(
@@ -292,12 +295,15 @@ def test_speed_tracking_against_the_paper_speeds(speeds, verdict):
         ((300, 200, 100), "contradicted"),
         ((100, 100, 100), "not reproduced"),
         ((100, 101, 102), "partly"),  # a steady rise, but below RELATIVE_EFFECT
+        ((100, 200), "incomplete"),
     ],
 )
 def test_power_rises_with_speed_paired_over_episodes(powers, verdict):
+    if len(powers) < 3:  # the 2.5 m/s run not yet tested
+        verdict = "incomplete: 1 of 2 parts not yet run"
     walks = [
         w
-        for v, p in zip(paper.AVERAGE_SPEEDS_M_S, powers, strict=True)
+        for v, p in zip(paper.AVERAGE_SPEEDS_M_S, powers, strict=False)
         for s in range(3)
         for w in _episodes(speed=v, seed=s, mean_power_w=p)
     ]
@@ -387,6 +393,8 @@ def test_upstairs_costliest_waits_for_every_terrain():
         ({"sac": 500, "ddpg": 300, "td3": 10}, "reproduced"),
         ({"sac": 500, "ddpg": 10, "td3": 300}, "partly"),
         ({"sac": 10, "ddpg": 300, "td3": 500}, "contradicted"),
+        ({"sac": 300, "ddpg": 300, "td3": 300}, "not reproduced"),
+        ({"sac": 500, "ddpg": 300}, "incomplete: 1 of 2 parts not yet run"),
     ],
 )
 def test_algorithm_order(rewards, verdict):
