@@ -295,8 +295,7 @@ class RunFolder:
                     yield None
                     return
                 raise RunLockedError(
-                    f"run {self.run_id} is being trained by process {holder.get('pid')} on "
-                    f"{holder.get('host')} (lock {path})"
+                    f"run {self.run_id} is being trained by {_describe(holder)} (lock {path})"
                 ) from None
             os.ftruncate(fd, 0)
             me = {"host": socket.gethostname(), "pid": os.getpid(), "since": time.time()}
@@ -329,6 +328,21 @@ def _read_holder(path: Path) -> dict[str, Any]:
         return json.loads(path.read_text())
     except (OSError, json.JSONDecodeError):
         return {"host": "?", "pid": "?"}  # being written
+
+
+def _describe(holder: dict[str, Any]) -> str:
+    """The lock's holder in words. A holder on this host that has exited lent the lock to a
+    process it started (``reproduce`` to a run's notebook), which still trains the run."""
+    pid, host = holder.get("pid"), holder.get("host")
+    text = f"process {pid} on {host}"
+    if host == socket.gethostname() and isinstance(pid, int):
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            text += " (which has exited; a process it started, the run's notebook, still holds it)"
+        except PermissionError:
+            pass  # alive, another user's
+    return text
 
 
 def _lent_to_me(holder: dict[str, Any]) -> bool:

@@ -3,6 +3,7 @@
 import json
 import os
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -103,6 +104,18 @@ def test_a_killed_run_resumes_and_matches_an_uninterrupted_one(tmp_path):
     sessions = resumed.provenance()["sessions"]
     assert [s["from_step"] for s in sessions] == [0, killed_at]
     assert {s["learner"] for s in sessions} == {"evogait.sac.FastSAC"}
+
+
+def test_a_lock_lent_by_an_exited_process_says_who_still_holds_it(tmp_path):
+    folder = RunFolder(tmp_path, make_run_config(0, "flat", 0, "smoke").run_id)
+    exited = subprocess.Popen([sys.executable, "-c", "pass"])
+    exited.wait()
+    with folder.training_lock() as fd:  # as if an exited reproduce had lent it to its notebook
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, json.dumps({"host": socket.gethostname(), "pid": exited.pid}).encode(), 0)
+        with pytest.raises(RunLockedError, match=f"process {exited.pid} .* \\(which has exited; "):
+            with folder.training_lock():
+                pass
 
 
 def test_a_run_being_trained_is_refused_and_a_killed_holders_lock_is_free(tmp_path):
