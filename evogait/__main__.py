@@ -1,4 +1,4 @@
-"""Command line: ``python -m evogait train|runs|evaluate|reproduce|report`` (``--help`` of each)."""
+"""Command line: ``python -m evogait train|runs|evaluate|claims|reproduce|report`` (``--help``)."""
 
 from __future__ import annotations
 
@@ -147,6 +147,17 @@ def main(argv: list[str] | None = None) -> int:
         "must see the store at the same path",
     )
     p_repro.add_argument("--results", default=None, help="results store root (default: results/)")
+    p_claims = sub.add_parser(
+        "claims",
+        help="judge the paper's claims on the store's runs now and print the table (writes "
+        "nothing; notebook 99 writes tables/claims_<profile>.*)",
+        formatter_class=formatter,
+    )
+    p_claims.add_argument(
+        "--profile", default="quick", choices=sorted(PROFILES), help="protocol size (README)"
+    )
+    p_claims.add_argument("--seeds", type=SEED, nargs="+", default=[0], help="seeds judged")
+    p_claims.add_argument("--results", default=None, help="results store root (default: results/)")
     p_report = sub.add_parser(
         "report",
         help="render the store into a static HTML site under <store>/report/",
@@ -176,6 +187,14 @@ def main(argv: list[str] | None = None) -> int:
                 args.workers,
                 args.address,
             )
+        elif args.command == "claims":
+            from .analysis import claims_table
+
+            table = claims_table(args.profile, args.seeds, args.results)
+            for row in table.itertuples():
+                print(f"{row.verdict:<40} {row.claim} ({row.where})")
+                if isinstance(row.ours, str):
+                    print(f"{'':<40}   ours: {row.ours}")
         elif args.command == "report":
             from .report import build_report
 

@@ -447,3 +447,13 @@ def test_every_kind_of_claim_has_a_judge_and_every_claim_a_known_kind():
         paper.Claim("x", "x", "x", "x", "guess")
     with pytest.raises(KeyError, match="observation_gain_flat"):
         paper.claim("nonexistent")
+
+
+def test_the_claims_command_prints_every_claim_and_writes_nothing(tmp_path, capsys):
+    from evogait.__main__ import main
+
+    assert main(["claims", "--profile", "quick", "--results", str(tmp_path)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert len(lines) == len(paper.CLAIMS)
+    assert all(line.startswith("not yet run") for line in lines)
+    assert list(tmp_path.iterdir()) == []
