@@ -56,12 +56,14 @@ def final_window(episodes: pd.DataFrame, total_steps: int) -> pd.DataFrame:
     return window if len(window) else episodes[late]
 
 
+def _final_reward(episodes: pd.DataFrame, config: RunConfig) -> float:
+    return float(final_window(episodes, config.schedule.total_steps)["return"].mean())
+
+
 def final_reward(config: RunConfig, root=None) -> float | None:
     """The run's final reward (module docstring), or None when the run is not complete."""
     episodes = run_episodes(config, root)
-    if episodes is None:
-        return None
-    return float(final_window(episodes, config.schedule.total_steps)["return"].mean())
+    return None if episodes is None else _final_reward(episodes, config)
 
 
 def mean_final_reward(
@@ -117,9 +119,6 @@ def mean_interval(values: Sequence[float], confidence: float = 0.95) -> tuple[fl
     return difference_interval(values, None, confidence)
 
 
-bootstrap_interval = mean_interval
-
-
 def difference_interval(
     a: Sequence[float], b: Sequence[float] | None, confidence: float = 0.95
 ) -> tuple[float, float]:
@@ -135,25 +134,17 @@ def difference_interval(
     def statistic(*xs, axis=-1):
         return np.mean(xs[0], axis=axis) - (np.mean(xs[1], axis=axis) if len(xs) > 1 else 0.0)
 
-    result = stats.bootstrap(
-        tuple(samples),
-        statistic,
-        confidence_level=confidence,
-        n_resamples=4999,
-        method="BCa",
-        rng=np.random.default_rng(0),
-    )
-    low, high = result.confidence_interval
-    if not (np.isfinite(low) and np.isfinite(high)):  # BCa undefined: percentile instead
-        result = stats.bootstrap(
+    for method in ("BCa", "percentile"):  # percentile where BCa is undefined
+        low, high = stats.bootstrap(
             tuple(samples),
             statistic,
             confidence_level=confidence,
             n_resamples=4999,
-            method="percentile",
+            method=method,
             rng=np.random.default_rng(0),
-        )
-        low, high = result.confidence_interval
+        ).confidence_interval
+        if np.isfinite(low) and np.isfinite(high):
+            break
     return float(low), float(high)
 
 
@@ -288,7 +279,7 @@ def _run_row(config: RunConfig, root) -> dict[str, Any] | None:
     return {
         **_run_keys(config),
         "run_id": config.run_id,
-        "final_reward": float(final_window(episodes, config.schedule.total_steps)["return"].mean()),
+        "final_reward": _final_reward(episodes, config),
         "reward_ceiling": reward_ceiling(config),
         "success": _success(episodes, config),
         "final_fitness": final_fitness(folder),
@@ -473,41 +464,30 @@ def _gain_part(label: str, pairs: pd.DataFrame, paper_gain: float | None = None)
 
 
 # -- one judge per kind of claim -------------------------------------------------------------
-def judge_reward_gain(c: paper.Claim, data: StudyData) -> list[Part]:
-    """Group new beats group old in final reward, paired over seeds, per terrain."""
+def _gain_parts(
+    c: paper.Claim, data: StudyData, value: str, scale: str, paper_gain: float | None = None
+) -> list[Part]:
+    """Group new beats group old in ``value`` (on the ``scale`` column's ceiling), paired over
+    seeds, per terrain of the claim."""
     new, old = c.groups
     return [
         _gain_part(
             t,
-            _paired(
-                data,
-                "final_reward",
-                "reward_ceiling",
-                {"group": new, "terrain": t},
-                {"group": old, "terrain": t},
-            ),
-            c.paper_gain,
+            _paired(data, value, scale, {"group": new, "terrain": t}, {"group": old, "terrain": t}),
+            paper_gain,
         )
         for t in c.terrains
     ]
+
+
+def judge_reward_gain(c: paper.Claim, data: StudyData) -> list[Part]:
+    """Group new beats group old in final reward, paired over seeds, per terrain."""
+    return _gain_parts(c, data, "final_reward", "reward_ceiling", c.paper_gain)
 
 
 def judge_fitness_gain(c: paper.Claim, data: StudyData) -> list[Part]:
     """Group new's final reference has a higher fitness than group old's, paired over seeds."""
-    new, old = c.groups
-    return [
-        _gain_part(
-            t,
-            _paired(
-                data,
-                "final_fitness",
-                "fitness_ceiling",
-                {"group": new, "terrain": t},
-                {"group": old, "terrain": t},
-            ),
-        )
-        for t in c.terrains
-    ]
+    return _gain_parts(c, data, "final_fitness", "fitness_ceiling")
 
 
 def _success_share(data: StudyData, group: int, terrain: str) -> tuple[float, int]:

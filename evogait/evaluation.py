@@ -292,6 +292,11 @@ def walking_test(
     }
 
 
+def _pushes_tag(pushes: bool) -> str:
+    """The part of a walking record's file name that says whether the test had pushes."""
+    return f"pushes_{'on' if pushes else 'off'}"
+
+
 @dataclass(frozen=True)
 class WalkingTestSettings:
     """How a walking test runs (``walking_test``); its record in the store is named by them."""
@@ -311,7 +316,7 @@ class WalkingTestSettings:
     def name(self, config: RunConfig) -> str:
         """The record's file stem for ``config``: episodes, duration and the pushes it meets."""
         pushes = config.env.pushes if self.pushes is None else self.pushes
-        return f"test-e{self.episodes}-d{self.duration_s:g}s-pushes_{'on' if pushes else 'off'}"
+        return f"test-e{self.episodes}-d{self.duration_s:g}s-{_pushes_tag(pushes)}"
 
 
 STUDY_WALKING_TEST = WalkingTestSettings(10, paper.WALKING_WINDOW_S)
@@ -366,10 +371,7 @@ def walking_trace(
     """``evaluate_run``'s trace of a complete run (seed 0), from the store when it holds one of
     the same policy and settings, else simulated and written there (``walking_folder``)."""
     resolved = config.env.pushes if pushes is None else pushes
-    path = (
-        walking_folder(config, root)
-        / f"trace-d{duration_s:g}s-pushes_{'on' if resolved else 'off'}.npz"
-    )
+    path = walking_folder(config, root) / f"trace-d{duration_s:g}s-{_pushes_tag(resolved)}.npz"
     digest = np.array(_policy_digest(config, root))
     if path.exists():
         trace = read_arrays(path)
