@@ -16,10 +16,15 @@ this process and on every core, with identical fitness checked.
 Training: training steps/s of a group-2 run (Algorithm 3 with one reference update, its
 fitness episodes included in the time) against stable-baselines3 SAC alone with the same
 hyperparameters on a null environment of the same dimensions.
+
+Parallel agents (§4.7): the same group-2 run trained by one process and by two agents on Ray
+(``--agents 2``), to the same number of steps with one reference update, in training steps/s of
+the run's own clock (the agents' start-up on Ray is printed apart).
 """
 
 from __future__ import annotations
 
+import functools
 import os
 import statistics
 import tempfile
@@ -33,7 +38,7 @@ from stable_baselines3 import SAC
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 from evogait.env import EnvConfig, QuadrupedEnv, connect_direct
-from evogait.experiments import PROFILES, make_run_config
+from evogait.experiments import make_run_config
 from evogait.fitness import FitnessEvaluator
 from evogait.robot import get_robot
 from evogait.sac import FastSAC
@@ -268,21 +273,29 @@ def _sb3_alone_rate(config) -> float:
     return TRAIN_STEPS / (time.perf_counter() - start)
 
 
-def bench_training() -> None:
-    torch.set_num_threads(1)
-    # The bench's own short profile: Table 4's networks and batch, one reference update.
-    PROFILES["bench"] = replace(
-        PROFILES["quick"],
-        total_steps=TRAIN_STEPS,
+def register_bench_profile(name: str, steps: int) -> None:
+    """A bench's own short profile of ``steps`` steps: Table 4's networks and batch, one
+    reference update halfway (registered in this process, and in every Ray worker by its setup
+    hook)."""
+    from evogait import experiments  # by reference: a worker unpickles this function by value
+
+    experiments.PROFILES[name] = replace(
+        experiments.PROFILES["quick"],
+        total_steps=steps,
         learning_starts=WARMUP_STEPS,
-        first_update_step=TRAIN_STEPS // 2,
-        update_every_steps=10 * TRAIN_STEPS,
+        first_update_step=steps // 2,
+        update_every_steps=10 * steps,
         ec_generations=1,
         ec_candidates=5,
         ec_steps_range=(100, 100),
         buffer_size=20_000,
-        checkpoint_every_steps=10 * TRAIN_STEPS,
+        checkpoint_every_steps=10 * steps,
     )
+
+
+def bench_training() -> None:
+    torch.set_num_threads(1)
+    register_bench_profile("bench", TRAIN_STEPS)
     config = make_run_config(2, "flat", 0, "bench")
     schedule = config.schedule
     workers = os.cpu_count() or 1
@@ -310,8 +323,55 @@ def bench_training() -> None:
     )
 
 
+PARALLEL_STEPS = 4000
+PARALLEL_ROUNDS = 3
+
+
+def bench_parallel() -> None:
+    import ray
+
+    from evogait.training import train
+
+    register = functools.partial(register_bench_profile, "bench-parallel", PARALLEL_STEPS)
+    register()
+    agents = 2
+    os.environ.setdefault("RAY_worker_niceness", "0")
+    ray.init(
+        address="local",
+        num_cpus=max(agents, os.cpu_count() or 1),
+        include_dashboard=False,
+        log_to_driver=False,
+        runtime_env={"worker_process_setup_hook": register},
+    )
+    rates: dict[int, list[float]] = {1: [], agents: []}
+    overhead: list[float] = []
+    try:
+        for _ in range(PARALLEL_ROUNDS):
+            for n in rates:
+                config = make_run_config(2, "flat", 0, "bench-parallel", agents=n)
+                with tempfile.TemporaryDirectory() as root:
+                    start = time.perf_counter()
+                    summary = train(config, root, progress=False).summary()
+                    elapsed = time.perf_counter() - start
+                rates[n].append(PARALLEL_STEPS / summary["wall_time_s"])
+                if n > 1:
+                    overhead.append(elapsed - summary["wall_time_s"])
+    finally:
+        ray.shutdown()
+    median = {n: statistics.median(r) for n, r in rates.items()}
+    print(
+        f"parallel agents (§4.7): {PARALLEL_STEPS} steps of group 2 on flat, one reference update "
+        f"on agent 0; {PARALLEL_ROUNDS} alternating rounds, medians"
+    )
+    print(f"  one process             : {median[1]:8.1f} training steps/s")
+    print(f"  {agents} agents on Ray         : {median[agents]:8.1f} training steps/s")
+    print(f"  agents' start-up on Ray : {statistics.median(overhead):8.1f} s per run, apart")
+    print(f"  speed-up                : {median[agents] / median[1]:8.2f}  (target >= 1.5)")
+
+
 if __name__ == "__main__":
     bench_environment()
     bench_sac_update()
     bench_ga_generation()
     bench_training()
+    bench_parallel()

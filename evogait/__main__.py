@@ -9,6 +9,7 @@ import sys
 from .experiments import (
     ALGORITHMS,
     GROUPS,
+    MAX_AGENTS,
     MAX_DESIRED_SPEED_M_S,
     MAX_SEED,
     PROFILES,
@@ -38,6 +39,7 @@ SPEED = _bounded(float, 0.0, MAX_DESIRED_SPEED_M_S, f"a speed in (0, {MAX_DESIRE
 EPISODES = _bounded(int, 1, 10_000, "an integer in [1, 10000]")
 DURATION = _bounded(float, 0.0, 3600.0, "a duration in (0, 3600] s")
 WORKERS = _bounded(int, 1, 256, "an integer in [1, 256]")
+AGENTS = _bounded(int, 1, MAX_AGENTS, f"an integer in [1, {MAX_AGENTS}]")
 
 
 def _add_run_arguments(p: argparse.ArgumentParser, pushes_help: str) -> None:
@@ -61,6 +63,13 @@ def _add_run_arguments(p: argparse.ArgumentParser, pushes_help: str) -> None:
         help="how a reference update accepts a candidate (paired: re-evaluation from shared "
         "starts; paper: the rule as printed)",
     )
+    p.add_argument(
+        "--agents",
+        type=AGENTS,
+        default=1,
+        help="§4.7's synchronous parallel agents averaging gradients, on Ray (steps count "
+        "across agents; RAY_ADDRESS for a cluster)",
+    )
     p.add_argument("--results", default=None, help="results store root (default: results/)")
 
 
@@ -76,6 +85,7 @@ def _config(args: argparse.Namespace):
         desired_speed_m_s=args.desired_speed,
         pushes=args.pushes,
         selection=args.selection,
+        agents=args.agents,
     )
 
 

@@ -254,7 +254,7 @@ class StudyData:
     profile: str
     runs: pd.DataFrame
     walks: pd.DataFrame = field(default_factory=pd.DataFrame)
-    parallel: dict[str, dict[str, float]] = field(default_factory=dict)
+    parallel: dict[str, dict[str, Any]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         """Empty tables still have their columns, so every judge can select from them."""
@@ -744,7 +744,7 @@ def judge_parallel_speedup(c: paper.Claim, data: StudyData) -> list[Part]:
     parts = []
     for t in c.terrains:
         m = data.parallel.get(t)
-        if m is None:
+        if m is None or "parallel_s" not in m:
             parts.append(Part(t, None))
             continue
         ratio = m["parallel_s"] / m["single_s"]
@@ -758,6 +758,9 @@ def judge_parallel_speedup(c: paper.Claim, data: StudyData) -> list[Part]:
             f"{t}: {m['agents']:g} agents take {ratio:.2f} of the time "
             f"(paper {parallel / single:.2f} with {paper.PARALLEL_AGENTS})"
         )
+        projected = m.get("projected_speed_up", {}).get(str(paper.PARALLEL_AGENTS))
+        if projected is not None:
+            text += f"; Amdahl projects {1 / projected:.2f} with {paper.PARALLEL_AGENTS}"
         parts.append(Part(t, outcome, text, int(m.get("seeds", 1))))
     return parts
 

@@ -210,6 +210,8 @@ MAX_SEED = 2**32 - 1
 """Largest seed numpy and stable-baselines3 accept."""
 MAX_DESIRED_SPEED_M_S = 5.0
 """Largest V_d a run accepts (the paper's fastest is 2.5 m/s)."""
+MAX_AGENTS = 64
+"""§4.7 used 10 agents; more than a machine has cores only time-slices them."""
 
 
 ASSESSMENT_MARGIN_M = 0.4
@@ -294,6 +296,9 @@ class RunConfig:
     """How the reference is updated; None for the groups with a fixed reference."""
     torch_threads: int = 1
     """CPU threads for torch; 1 lets two runs share a 2-core machine."""
+    agents: int = 1
+    """§4.7's synchronous parallel agents (``parallel``): each steps its own environment, and
+    every gradient step averages their gradients. The schedule's steps count across agents."""
 
     def __post_init__(self):
         if self.group not in GROUPS:
@@ -314,6 +319,7 @@ class RunConfig:
                 f"desired_speed_m_s must be a number in (0, {MAX_DESIRED_SPEED_M_S}] m/s, "
                 f"got {speed!r}"
             )
+        self._check_agents()
         schedule = PROFILES[self.profile]
         if self.schedule is None:
             object.__setattr__(self, "schedule", schedule)
@@ -332,6 +338,27 @@ class RunConfig:
             raise ValueError(
                 f"update method {self.update.method!r} is not group {self.group}'s "
                 f"{update.method!r}"
+            )
+
+    def _check_agents(self) -> None:
+        n = self.agents
+        if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_AGENTS:
+            raise ValueError(f"agents must be an integer in [1, {MAX_AGENTS}], got {n!r}")
+        if n > 1 and self.algorithm != "sac":
+            raise ValueError(f"parallel agents average SAC's gradients; {self.algorithm} has none")
+        p = PROFILES[self.profile]
+        steps = {
+            "total_steps": p.total_steps,
+            "learning_starts": p.learning_starts,
+            "checkpoint_every_steps": p.checkpoint_every_steps,
+            **{f"update step {s}": s for s in p.update_steps()},
+        }
+        uneven = [name for name, value in steps.items() if value % n]
+        if uneven:
+            valid = [k for k in range(1, MAX_AGENTS + 1) if all(v % k == 0 for v in steps.values())]
+            raise ValueError(
+                f"{n} agents cannot share profile {self.profile!r}'s steps evenly "
+                f"({', '.join(uneven)} not a multiple of {n}); choose agents among {valid}"
             )
 
     def _resolved_env(self) -> EnvConfig:
@@ -375,7 +402,12 @@ class RunConfig:
         return GROUPS[self.group]
 
     def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
+        """The resolved configuration; ``agents`` only when there are several, so that the
+        single-process runs keep the ids they had before parallel agents existed."""
+        data = asdict(self)
+        if self.agents == 1:
+            del data["agents"]
+        return data
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> RunConfig:
@@ -402,9 +434,9 @@ class RunConfig:
 
     @property
     def run_id(self) -> str:
-        """``g<group>-<terrain>-<algorithm>[-v<V_d>][-push]-s<seed>-<profile>-<hash>``: V_d
-        and pushes appear when they differ from 0.5 m/s and off; the hash is of the whole
-        resolved configuration."""
+        """``g<group>-<terrain>-<algorithm>[-v<V_d>][-push][-a<N>]-s<seed>-<profile>-<hash>``:
+        V_d, pushes and parallel agents appear when they differ from 0.5 m/s, off and 1; the
+        hash is of the whole resolved configuration."""
         blob = json.dumps(self.to_dict(), sort_keys=True).encode()
         digest = hashlib.sha256(blob).hexdigest()[:8]
         tags = [f"g{self.group}", self.terrain, self.algorithm]
@@ -412,6 +444,8 @@ class RunConfig:
             tags.append(f"v{self.desired_speed_m_s:g}")
         if self.pushes:
             tags.append("push")
+        if self.agents > 1:
+            tags.append(f"a{self.agents}")
         return "-".join([*tags, f"s{self.seed}", self.profile, digest])
 
 
@@ -438,10 +472,13 @@ def make_run_config(
     desired_speed_m_s: float = 0.5,
     pushes: bool = False,
     selection: str = "paired",
+    agents: int = 1,
 ) -> RunConfig:
     """Resolve a run of the study from its choices (the paper-literal selection rule on
-    request: ``selection="paper"``)."""
-    config = RunConfig(group, terrain, seed, profile, algorithm, desired_speed_m_s, pushes)
+    request: ``selection="paper"``; §4.7's parallel agents with ``agents > 1``)."""
+    config = RunConfig(
+        group, terrain, seed, profile, algorithm, desired_speed_m_s, pushes, agents=agents
+    )
     if selection != "paired" and config.update is not None:
         config = replace(config, update=replace(config.update, selection=selection))
     elif selection not in SELECTION_RULES:

@@ -45,6 +45,7 @@ ANALYSIS_NOTEBOOKS = (
     "08_terrain_power_wsm.ipynb",
     "11_reward_constituents.ipynb",
     "12_table5_algorithms.ipynb",
+    "13_parallel_training.ipynb",
     "99_claims.ipynb",
 )
 """Rendered after the grid; each one's fingerprint covers those before it in this order."""
@@ -56,11 +57,12 @@ ANALYSIS_LANES = (
         "11_reward_constituents.ipynb",
         "12_table5_algorithms.ipynb",
     ),
-    ("99_claims.ipynb",),
+    ("13_parallel_training.ipynb", "99_claims.ipynb"),
 )
 """The analysis notebooks in lanes: one lane's notebooks render in order (06 and 08 both record
 into ``tables/walking_<profile>.json``), the lanes side by side, except the last, which waits
-for all others (the claims read what they record)."""
+for all others: §4.7's measurement times its trainings with nothing beside them, and the claims
+read what every notebook records."""
 TRAINING_TIMEOUT_S = {"smoke": 900, "quick": 6 * 3600, "paper": 48 * 3600}
 """Papermill's per-cell execution timeout of a training notebook, per profile."""
 ANALYSIS_TIMEOUT_S = 3600

@@ -17,6 +17,7 @@ import pandas as pd
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
+from evogait import paper
 from evogait.reference import ReferenceGenerator
 from evogait.robot import JOINTS_PER_LEG, LEG_NAMES, NUM_JOINTS, side_sign
 from evogait.store import atomic_write, results_root
@@ -464,3 +465,23 @@ def plot_terrain_power(traces_by_terrain: Mapping[str, Trace], ax: Axes | None =
 def plot_terrain_wsm(traces_by_terrain: Mapping[str, Trace], ax: Axes | None = None) -> Axes:
     """Fig. 9: the WSM over time on each terrain, one line per terrain. Returns the Axes."""
     return plot_wsm(traces_by_terrain, ax)
+
+
+def plot_parallel_speed_up(
+    table: pd.DataFrame, serial_fraction: float, paper_speed_ups: dict[str, float], ax=None
+) -> Axes:
+    """§4.7: the measured speed-up over one process at each agent count (``table`` indexed by
+    agents, column ``speed_up``), Amdahl's law from the single run's serial fraction out to the
+    paper's 10 agents (dashed: a projection), and the paper's speed-ups at 10 agents."""
+    ax = _axes(ax)
+    agents = np.arange(1, paper.PARALLEL_AGENTS + 1)
+    amdahl = 1 / (serial_fraction + (1 - serial_fraction) / agents)
+    ax.plot(agents, amdahl, "--", color="0.5", label=f"Amdahl, serial {serial_fraction:.2f}")
+    ax.plot(table.index, table["speed_up"], "o-", label="measured here")
+    for (terrain, value), marker in zip(paper_speed_ups.items(), "s^", strict=False):
+        ax.plot([paper.PARALLEL_AGENTS], [value], marker, label=f"paper, {terrain}")
+    ax.set_xlabel("agents")
+    ax.set_ylabel("speed-up over one process")
+    ax.set_xticks(agents)
+    legend_outside(ax)
+    return ax

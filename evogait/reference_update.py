@@ -1,7 +1,7 @@
 """Algorithm 1, the reference update, as a unit of its own: a baseline episode of the current
 reference, N_EC_episode generations of N candidates asked of the run's optimizer (GA, uniform or
 normal updates), each judged by Algorithm 2's fitness episode with the frozen policy, every
-transition handed to the learner's replay buffer, and the run's selection rule deciding whether
+episode handed on for the learner's replay buffer, and the run's selection rule deciding whether
 the best replaces the reference (``experiments.UpdateSettings``: the paper's, or paired
 re-evaluation). ``training.Trainer`` calls it at every update step of its schedule; it holds
 the update's whole state (optimizer, reference, tables) for the checkpoint.
@@ -9,13 +9,13 @@ the update's whole state (optimizer, reference, tables) for the checkpoint.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-from stable_baselines3.common.buffers import ReplayBuffer
 
 from .experiments import RunConfig
-from .fitness import FitnessEvaluator, Policy
+from .fitness import FitnessEpisode, FitnessEvaluator, Policy
 from .reference import ReferenceGenerator
 
 
@@ -32,7 +32,7 @@ class ReferenceUpdater:
         self.updates = 0
         """Reference updates made so far (the update number of the next one, minus 1)."""
         self.transitions = 0
-        """Fitness-episode transitions handed to the replay buffer so far."""
+        """Fitness-episode transitions handed on for the replay buffer so far."""
         self.candidates: list[dict[str, Any]] = []
         """One row per fitness episode (``candidates.csv``)."""
         self.records: list[dict[str, Any]] = []
@@ -55,10 +55,11 @@ class ReferenceUpdater:
 
         return act
 
-    def update(self, step: int, model, buffer: ReplayBuffer) -> bool:
+    def update(self, step: int, model, keep: Callable[[FitnessEpisode], None]) -> bool:
         """Algorithm 1 at training step ``step`` with ``model``'s frozen policy: baseline,
-        generations, then the selection rule. Returns whether the reference changed; every
-        decision and its margin goes to ``records``."""
+        generations, then the selection rule. Every fitness episode goes to ``keep``, in order,
+        for the replay buffer. Returns whether the reference changed; every decision and its
+        margin goes to ``records``."""
         assert self.optimizer is not None and self.config.update is not None
         settings = self.config.update
         paired = settings.selection == "paired"
@@ -66,9 +67,7 @@ class ReferenceUpdater:
         policy = self.fitness_policy(model)
 
         def evaluate(phase, generation, indices, candidates) -> np.ndarray:
-            return self._evaluate(
-                model, buffer, policy, step, phase, generation, indices, candidates
-            )
+            return self._evaluate(model, keep, policy, step, phase, generation, indices, candidates)
 
         current = self.reference.parameter_vector
         search_seed = self.start_seed(0, 0) if paired else None
@@ -107,16 +106,16 @@ class ReferenceUpdater:
         return accepted
 
     def _evaluate(
-        self, model, buffer, policy, step, phase, generation, indices, candidates
+        self, model, keep, policy, step, phase, generation, indices, candidates
     ) -> np.ndarray:
         """Evaluate candidates (parameters, start seed; seed None: the environment's own
-        generator), add their transitions to the replay buffer in order, and record each in
-        the candidates table. Returns their fitness."""
+        generator), hand their episodes to ``keep`` in order, and record each in the candidates
+        table. Returns their fitness."""
         episodes = self.fitness.evaluate(model, candidates, policy)
         for index, (parameters, start_seed), episode in zip(
             indices, candidates, episodes, strict=True
         ):
-            episode.add_to(buffer)
+            keep(episode)
             self.transitions += episode.steps
             self.candidates.append(
                 {

@@ -23,6 +23,7 @@ SB3's within float rounding (``tests/test_sac.py``).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, cast
 
@@ -133,6 +134,9 @@ class FastSAC(SAC):
         if policy_kwargs.get("optimizer_class", FusedAdam) is not FusedAdam:
             raise ValueError("FastSAC computes Adam's update with FusedAdam; no other optimizer")
         policy_kwargs["optimizer_class"] = FusedAdam
+        self.gradient_reducer: Callable[[list[torch.Tensor]], None] | None = None
+        """Called with each optimizer's parameters between their gradients and their step: the
+        parallel agents' averaging of gradients (``parallel.GlooTeam``); None alone."""
         super().__init__(policy, env, policy_kwargs=policy_kwargs, **kwargs)
 
     def _setup_model(self) -> None:
@@ -148,6 +152,7 @@ class FastSAC(SAC):
         self._critics = [_Mlp(net) for net in self.critic.q_networks]
         self._targets = [_Mlp(net) for net in self.critic_target.q_networks]
         self._critic_parameters: list[torch.Tensor] = list(self.critic.parameters())
+        self._actor_parameters: list[torch.Tensor] = list(self.actor.parameters())
         self._target_parameters: list[torch.Tensor] = list(self.critic_target.parameters())
 
     # -- the actor: squashed Gaussian (SB3's SquashedDiagGaussianDistribution) -----------------
@@ -234,7 +239,7 @@ class FastSAC(SAC):
             logged["ent_coef_loss"].append(-(self.log_ent_coef * shifted).mean())
             self.ent_coef_optimizer.zero_grad()
             self.log_ent_coef.grad = -shifted.mean().reshape(1)
-            self.ent_coef_optimizer.step()
+            self._step(self.ent_coef_optimizer, [self.log_ent_coef])
         else:
             ent_coef = self.ent_coef_tensor
         logged["ent_coef"].append(ent_coef.reshape(()))
@@ -254,7 +259,7 @@ class FastSAC(SAC):
             critic_loss = critic_loss + 0.5 * (error**2).mean()
             critic.backward(outputs, error / n)
         logged["critic_loss"].append(critic_loss)
-        self.critic.optimizer.step()
+        self._step(self.critic.optimizer, self._critic_parameters)
 
         # actor: L = mean(α log π(a|s) - min_i Q_i(s, a)), through the updated critics
         pi_input = torch.cat([data.observations.float(), action], dim=1)
@@ -271,4 +276,11 @@ class FastSAC(SAC):
         obs_dim = data.observations.shape[1]
         self.actor.optimizer.zero_grad()
         self._actor_backward(act, grad_input[:, obs_dim:], ent_coef / n)
-        self.actor.optimizer.step()
+        self._step(self.actor.optimizer, self._actor_parameters)
+
+    def _step(self, optimizer: torch.optim.Optimizer, parameters: list[torch.Tensor]) -> None:
+        """The optimizer's step on ``parameters``' gradients, averaged over the parallel agents
+        first when there are several."""
+        if self.gradient_reducer is not None:
+            self.gradient_reducer(parameters)
+        optimizer.step()

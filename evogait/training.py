@@ -12,16 +12,24 @@ Resume: the run checkpoints every ``checkpoint_every_steps`` and at every update
 optimizers, replay buffer, reference, optimizer state, every random generator). Training
 episodes are cut at these boundaries in every run, interrupted or not, so a resumed run computes
 exactly what an uninterrupted one does.
+
+A ``Trainer`` is one agent of a team (``Solo`` here; ``parallel.GlooTeam`` for §4.7's parallel
+agents, each a ``Trainer`` of its own process). Agent 0 leads: it runs the reference updates,
+shares their fitness episodes out among the agents' buffers, and writes the run folder.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import random
 import sys
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, replace
-from typing import Any, cast
+from pathlib import Path
+from typing import Any, Protocol, cast
 
 import numpy as np
 import torch
@@ -35,13 +43,21 @@ from tqdm import tqdm
 from . import checkpoint
 from .env import EnvConfig, QuadrupedEnv
 from .experiments import RunConfig
-from .fitness import FitnessEvaluator
+from .fitness import FitnessEpisode, FitnessEvaluator
 from .reference import ReferenceGenerator
 from .reference_update import ReferenceUpdater
 from .rewards import RewardWeights
 from .robot import get_robot
 from .sac import FastSAC
-from .store import CorruptRunError, RunFolder, read_json, read_table, write_json, write_table
+from .store import (
+    CorruptRunError,
+    RunFolder,
+    RunLockedError,
+    read_json,
+    read_table,
+    write_json,
+    write_table,
+)
 
 ACTIVATIONS = {"tanh": torch.nn.Tanh, "relu": torch.nn.ReLU}
 Learner = SAC | TD3
@@ -80,7 +96,7 @@ def make_model(
     kwargs: dict[str, Any] = dict(
         learning_rate=s.learning_rate,
         buffer_size=p.buffer_size if buffer_size is None else buffer_size,
-        learning_starts=p.learning_starts,
+        learning_starts=p.learning_starts // config.agents,
         batch_size=p.batch_size,
         tau=s.tau,
         gamma=s.gamma,
@@ -102,6 +118,56 @@ def make_model(
         )
     cls = algorithm_class or ALGORITHM_CLASSES[config.algorithm]
     return cls("MlpPolicy", env, **kwargs)
+
+
+class Team(Protocol):
+    """What the agents of a run share: agent 0's values reach the others (``broadcast``,
+    ``scatter``), theirs reach agent 0 (``gather``), and with several agents their gradients
+    are averaged before every optimizer step (``gradient_reducer``)."""
+
+    rank: int
+    size: int
+
+    def gradient_reducer(self, parameters: list[torch.Tensor]) -> None: ...
+    def broadcast(self, value: Any) -> Any: ...
+    def gather(self, value: Any) -> list[Any] | None: ...
+    def scatter(self, shares: list[Any]) -> Any: ...
+    def share_parameters(self, module: torch.nn.Module) -> None: ...
+    def barrier(self) -> None: ...
+
+
+class Solo:
+    """The team of one agent: an ordinary single-process run (``parallel.GlooTeam`` is the
+    team of several)."""
+
+    rank = 0
+    size = 1
+
+    def gradient_reducer(self, parameters: list[torch.Tensor]) -> None:
+        """One agent's gradients are their own mean (never called: a solo learner has none)."""
+
+    def broadcast(self, value: Any) -> Any:
+        return value
+
+    def gather(self, value: Any) -> list[Any]:
+        return [value]
+
+    def scatter(self, shares: list[Any]) -> Any:
+        return shares[0]
+
+    def share_parameters(self, module: torch.nn.Module) -> None:
+        """Give every agent agent 0's weights (one agent has them)."""
+
+    def barrier(self) -> None:
+        """Wait for every agent (one agent never waits)."""
+
+
+def agent_seed(seed: int, rank: int) -> int:
+    """Agent ``rank``'s seed: the run's for agent 0, so that one agent is the ordinary run;
+    independent streams for the others."""
+    if rank == 0:
+        return seed
+    return int(np.random.SeedSequence(seed, spawn_key=(rank,)).generate_state(1)[0])
 
 
 class EpisodeRecorder(BaseCallback):
@@ -133,20 +199,23 @@ class EpisodeRecorder(BaseCallback):
         """Record the episode that just ended (or was cut at a checkpoint or update)."""
         if self.length == 0:
             return
-        duration = self.length * self.trainer.config.env.control_period_s
+        trainer = self.trainer
+        duration = self.length * trainer.config.env.control_period_s
         row: dict[str, Any] = {
-            "episode": len(self.trainer.episodes),
-            "end_step": self.trainer.model.num_timesteps,
+            "episode": None,  # numbered when the lead agent merges the agents' episodes
+            "end_step": trainer.model.num_timesteps * trainer.team.size,
             "return": sum(self.sums.values()),
             "length": self.length,
             "distance_m": end_x - self.start_x,
             "termination_reason": reason,
-            "reference_update": self.trainer.updater.updates,
+            "reference_update": trainer.updater.updates,
         }
+        if trainer.team.size > 1:
+            row["agent"] = trainer.team.rank
         row["mean_speed_m_s"] = row["distance_m"] / duration
         row.update({f"reward_{k}": v for k, v in self.sums.items()})
-        self.trainer.episodes.append(row)
-        self.trainer.last_return = row["return"]
+        trainer.new_episodes.append(row)
+        trainer.last_return = row["return"]
         self._reset_sums()
 
     def cut(self) -> None:
@@ -157,46 +226,71 @@ class EpisodeRecorder(BaseCallback):
 
 @dataclass
 class UpdatePlan:
-    """Training steps at which the reference is updated and the run is checkpointed."""
+    """Training steps at which the reference is updated and the run is checkpointed, counted
+    in one agent's steps: the schedule's steps count across the run's agents."""
 
     config: RunConfig
 
     def update_steps(self) -> list[int]:
         """§4.3's schedule (``Profile.update_steps``); none for a fixed reference."""
-        return [] if self.config.update is None else self.config.schedule.update_steps()
+        if self.config.update is None:
+            return []
+        return [s // self.config.agents for s in self.config.schedule.update_steps()]
 
     def boundaries(self) -> list[int]:
         """Every step where training pauses: updates, checkpoints and the end."""
-        p = self.config.schedule
+        p, n = self.config.schedule, self.config.agents
         checkpoints = range(p.checkpoint_every_steps, p.total_steps, p.checkpoint_every_steps)
-        return sorted({*self.update_steps(), *checkpoints, p.total_steps})
+        return sorted({*self.update_steps(), *(s // n for s in checkpoints), p.total_steps // n})
 
 
 class Trainer:
-    """One run of Algorithm 3 into a run folder of the results store."""
+    """One run of Algorithm 3 into a run folder of the results store (one agent's part of it
+    when the run has several: ``team``)."""
 
     def __init__(
-        self, config: RunConfig, folder: RunFolder, progress: bool = True, fitness_workers=1
+        self,
+        config: RunConfig,
+        folder: RunFolder,
+        progress: bool = True,
+        fitness_workers=1,
+        team: Team | None = None,
     ):
         self.config = config
         self.folder = folder
-        self.progress = progress
+        self.team = team or Solo()
+        self.lead = self.team.rank == 0
+        """Agent 0 updates the reference and writes the run folder."""
+        if self.team.size != config.agents:
+            raise ValueError(f"a team of {self.team.size} cannot train {config.agents} agents")
+        self.progress = progress and self.lead
         torch.set_num_threads(config.torch_threads)
-        self._seed_everything(config.seed)
+        seed = agent_seed(config.seed, self.team.rank)
+        self._seed_everything(seed)
         reference = base_reference(config)
         self.train_env = DummyVecEnv([lambda: QuadrupedEnv(config.env, reference)])
-        self.train_env.seed(config.seed)
+        self.train_env.seed(seed)
         self.ec_env = QuadrupedEnv(fitness_env_config(config), reference)
-        self.ec_env.reset(seed=config.seed + 1)
+        self.ec_env.reset(seed=seed + 1)
         self.model = make_model(config, self.train_env)
+        if self.team.size > 1:
+            cast(FastSAC, self.model).gradient_reducer = self.team.gradient_reducer
+            self.team.share_parameters(self.model.policy)
         self.episodes: list[dict[str, Any]] = []
+        """The run's episodes, every agent's, in order of their end (the lead's)."""
+        self.new_episodes: list[dict[str, Any]] = []
+        """This agent's episodes not yet handed to the lead."""
         self.last_return: float | None = None
         self.wall_time_s = 0.0
+        self.reference_update_s: float | None = 0.0
+        """Of ``wall_time_s``, the time in reference updates (§4.7's serial part); None when
+        the run resumed from a checkpoint that did not count it."""
         self.recorder = EpisodeRecorder(self)
         self._bar: tqdm | None = None
         self._update_steps: list[int] = []
         # last: its worker processes must not outlive a constructor that failed before it
-        self.fitness = FitnessEvaluator(config, self.ec_env, reference, fitness_workers)
+        workers = fitness_workers if self.lead else 1
+        self.fitness = FitnessEvaluator(config, self.ec_env, reference, workers)
         self.updater = ReferenceUpdater(config, reference, self.fitness)
 
     @property
@@ -227,6 +321,28 @@ class Trainer:
         self.ec_env.close()
 
     # -- the loop -----------------------------------------------------------------------------
+    @property
+    def steps_done(self) -> int:
+        """Training steps of the run so far, every agent's."""
+        return self.model.num_timesteps * self.team.size
+
+    def resume_and_run(self, fitness_workers: int = 1) -> dict[str, Any]:
+        """Continue from the last checkpoint, record the session in the provenance, train to
+        the end and finalise."""
+        self.restore()
+        if self.lead:
+            self.folder.update_provenance(status="running", error=None)
+            learner = type(self.model)
+            session: dict[str, Any] = dict(
+                from_step=self.steps_done,
+                learner=f"{learner.__module__}.{learner.__qualname__}",
+                fitness_workers=fitness_workers,
+            )
+            if self.team.size > 1:
+                session["agents"] = self.team.size
+            self.folder.record_session(**session)
+        return self.run()
+
     def run(self) -> dict[str, Any]:
         """Train to the end of the schedule (resuming from the last checkpoint) and finalise."""
         plan = UpdatePlan(self.config)
@@ -235,7 +351,7 @@ class Trainer:
         started = time.perf_counter()
         self._bar = tqdm(
             total=self.config.schedule.total_steps,
-            initial=self.model.num_timesteps,
+            initial=self.steps_done,
             desc=self.folder.run_id,
             disable=not self.progress,
             mininterval=1.0 if sys.stderr.isatty() else 30.0,  # logs and notebooks: sparse
@@ -252,10 +368,10 @@ class Trainer:
                 )
                 self._end_training_episode()
                 if boundary in updates:
-                    self.update_reference(boundary)
+                    self.update_reference(boundary * self.team.size)
                 self.wall_time_s += time.perf_counter() - started
                 started = time.perf_counter()
-                if boundary < self.config.schedule.total_steps:
+                if boundary < plan.boundaries()[-1]:
                     self.checkpoint()
         finally:
             self._bar.close()
@@ -264,8 +380,8 @@ class Trainer:
     def on_training_step(self) -> None:
         if self._bar is None:
             return
-        self._bar.update(1)
-        if self._bar.n % 100 == 0:
+        self._bar.update(self.team.size)
+        if self._bar.n % (100 * self.team.size) == 0:
             nxt = [s for s in self._update_steps if s > self._bar.n]
             self._bar.set_postfix(
                 last_return=None if self.last_return is None else round(self.last_return, 1),
@@ -280,53 +396,69 @@ class Trainer:
 
     # -- Algorithm 1 and 2 --------------------------------------------------------------------
     def update_reference(self, step: int) -> None:
-        """Algorithm 1 with the policy frozen (``ReferenceUpdater.update``); the training
-        environment then uses the reference it leaves."""
-        if self.updater.update(step, self.model, self.replay_buffer):
-            self.training_env.set_reference(self.reference)
+        """Algorithm 1 with the policy frozen (``ReferenceUpdater.update``), on the lead agent
+        while the others wait. Its fitness episodes go to the agents' replay buffers in turn
+        (all to the one agent's buffer), and every agent trains on the reference it leaves."""
+        episodes: list[FitnessEpisode] = []
+        if self.lead:
+            started = time.perf_counter()
+            self.updater.update(step, self.model, episodes.append)
+            if self.reference_update_s is not None:
+                self.reference_update_s += time.perf_counter() - started
+        n = self.team.size
+        for episode in self.team.scatter([episodes[k::n] for k in range(n)]):
+            episode.add_to(self.replay_buffer)
+        self._share_update_state()
+        self.training_env.set_reference(self.reference)
+
+    def _share_update_state(self) -> None:
+        """The lead's reference and update counters on every agent (its tables stay with it)."""
+        if self.team.size > 1:
+            state = self.team.broadcast(self.updater.state_dict() if self.lead else None)
+            if not self.lead:
+                self.updater.load_state_dict(state, [], [])
 
     # -- store --------------------------------------------------------------------------------
+    def _collect_episodes(self) -> None:
+        """The agents' new episodes into the lead's table, in order of their end."""
+        rows = [row for rows in self.team.gather(self.new_episodes) or [] for row in rows]
+        self.new_episodes = []
+        if not self.lead:
+            return
+        rows.sort(key=lambda row: (row["end_step"], row.get("agent", 0)))
+        for row in rows:
+            row["episode"] = len(self.episodes)
+            self.episodes.append(row)
+
     def _write_tables(self) -> None:
         write_table(self.folder.file(RunFolder.EPISODES), self.episodes)
         write_table(self.folder.file(RunFolder.CANDIDATES), self.updater.candidates)
         write_json(self.folder.file(RunFolder.REFERENCES), self.updater.records)
 
-    def checkpoint(self) -> None:
-        """Everything needed to continue bit-identically, swapped in as one folder."""
-        self._write_tables()
+    def _agent_folder(self, checkpoint_folder: Path) -> Path:
+        """Where this agent's part of a checkpoint lives: the checkpoint itself for one agent."""
+        if self.team.size == 1:
+            return checkpoint_folder
+        return checkpoint_folder / f"agent-{self.team.rank}"
 
-        def write(folder):
-            checkpoint.save_learner(self.model, folder)
-            state = {
-                "num_timesteps": self.model.num_timesteps,
-                "n_updates": self.model._n_updates,
-                "episode_num": self.model._episode_num,
-                **checkpoint.save_buffer(self.replay_buffer, folder),
-                **checkpoint.global_random_states(),
-                "action_space_rng": self.model.action_space.np_random.bit_generator.state,
-                "train_env_rng": self.training_env.np_random.bit_generator.state,
-                "ec_env_rng": self.ec_env.np_random.bit_generator.state,
-                **self.updater.state_dict(),
-                "rows": {
-                    "episodes": len(self.episodes),
-                    "candidates": len(self.updater.candidates),
-                    "references": len(self.updater.records),
-                },
-                "wall_time_s": self.wall_time_s,
-            }
-            write_json(folder / "state.json", _jsonable(state))
+    def _save_agent(self, folder: Path) -> dict[str, Any]:
+        """This agent's learner, replay buffer and random generators into ``folder``; returns
+        the JSON part of its state."""
+        folder.mkdir(exist_ok=True)
+        checkpoint.save_learner(self.model, folder)
+        return {
+            "num_timesteps": self.model.num_timesteps,
+            "n_updates": self.model._n_updates,
+            "episode_num": self.model._episode_num,
+            **checkpoint.save_buffer(self.replay_buffer, folder),
+            **checkpoint.global_random_states(),
+            "action_space_rng": self.model.action_space.np_random.bit_generator.state,
+            "train_env_rng": self.training_env.np_random.bit_generator.state,
+            "ec_env_rng": self.ec_env.np_random.bit_generator.state,
+        }
 
-        self.folder.write_checkpoint(write)
-        self.folder.update_provenance(
-            steps_done=self.model.num_timesteps, wall_time_s=round(self.wall_time_s, 1)
-        )
-
-    def restore(self) -> None:
-        """Continue from the latest checkpoint of the folder."""
-        folder = self.folder.latest_checkpoint()
-        if folder is None:
-            return
-        state = read_json(folder / "state.json")
+    def _load_agent(self, folder: Path, state: dict[str, Any]) -> None:
+        """``_save_agent``'s state back."""
         checkpoint.load_learner(self.model, folder)
         checkpoint.load_buffer(self.replay_buffer, folder, state)
         self.model.num_timesteps = state["num_timesteps"]
@@ -337,19 +469,79 @@ class Trainer:
         self.training_env.np_random.bit_generator.state = state["train_env_rng"]
         self.ec_env.np_random.bit_generator.state = state["ec_env_rng"]
         self.train_env._reset_seeds()  # the restored generator, not the seed, drives resets
-        rows = state["rows"]
-        self.updater.load_state_dict(
-            state,
-            _rows(self.folder.file(RunFolder.CANDIDATES), rows["candidates"]),
-            self.folder.references()[: rows["references"]],
-        )
-        self.training_env.set_reference(self.reference)
-        self.wall_time_s = state["wall_time_s"]
-        self.episodes = _rows(self.folder.file(RunFolder.EPISODES), rows["episodes"])
         self.model._last_obs = None
 
+    def checkpoint(self) -> None:
+        """Everything needed to continue bit-identically, swapped in as one folder (each
+        agent's part in a folder of its own when there are several)."""
+        self._collect_episodes()
+
+        def write(folder: Path | None) -> None:
+            folder = self.team.broadcast(folder)
+            agent_state = self._save_agent(self._agent_folder(folder))
+            if self.team.size > 1:
+                write_json(self._agent_folder(folder) / AGENT_STATE, _jsonable(agent_state))
+                agent_state = {}
+            self.team.barrier()
+            if not self.lead:
+                return
+            state = {
+                **agent_state,
+                **self.updater.state_dict(),
+                "rows": {
+                    "episodes": len(self.episodes),
+                    "candidates": len(self.updater.candidates),
+                    "references": len(self.updater.records),
+                },
+                "wall_time_s": self.wall_time_s,
+                "reference_update_s": self.reference_update_s,
+            }
+            write_json(folder / "state.json", _jsonable(state))
+
+        if not self.lead:
+            write(None)
+            return
+        self._write_tables()
+        self.folder.write_checkpoint(write)
+        self.folder.update_provenance(
+            steps_done=self.steps_done, wall_time_s=round(self.wall_time_s, 1)
+        )
+
+    def restore(self) -> None:
+        """Continue from the latest checkpoint of the folder."""
+        folder = self.team.broadcast(self.folder.latest_checkpoint() if self.lead else None)
+        if folder is None:
+            return
+        agent_folder = self._agent_folder(folder)
+        state_file = folder / "state.json" if self.team.size == 1 else agent_folder / AGENT_STATE
+        if not state_file.exists():
+            raise CorruptRunError(f"{state_file} is missing: agent {self.team.rank}'s part of it")
+        self._load_agent(agent_folder, read_json(state_file))
+        if self.lead:
+            state = read_json(folder / "state.json")
+            rows = state["rows"]
+            self.updater.load_state_dict(
+                state,
+                _rows(self.folder.file(RunFolder.CANDIDATES), rows["candidates"]),
+                self.folder.references()[: rows["references"]],
+            )
+            self.wall_time_s = state["wall_time_s"]
+            self.reference_update_s = state.get("reference_update_s")
+            self.episodes = _rows(self.folder.file(RunFolder.EPISODES), rows["episodes"])
+        self._share_update_state()
+        self.training_env.set_reference(self.reference)
+
     def finalise(self) -> dict[str, Any]:
-        """Final weights, reference, tables and the summary that marks the run complete."""
+        """Final weights, reference, tables and the summary that marks the run complete (by the
+        lead, once it has checked that every agent holds the same networks)."""
+        self._collect_episodes()
+        buffer_sizes = self.team.gather(self.replay_buffer.size())
+        digests = self.team.gather(_digest(self.model.policy))
+        if not self.lead:
+            return {}
+        assert buffer_sizes is not None and digests is not None, "the lead gathers"
+        if len(set(digests)) > 1:
+            raise RuntimeError(f"the agents' networks differ at the end: {digests}")
         self._write_tables()
         torch.save(self.model.policy.state_dict(), self.folder.file(RunFolder.POLICY))
         write_json(
@@ -363,17 +555,20 @@ class Trainer:
         tail = returns[-10:]
         summary = {
             "run_id": self.folder.run_id,
-            "training_steps": self.model.num_timesteps,
+            "training_steps": self.steps_done,
             "episodes": len(self.episodes),
             "reference_updates": self.updater.updates,
             "ec_transitions": self.updater.transitions,
-            "replay_buffer_size": self.replay_buffer.size(),
+            "replay_buffer_size": sum(buffer_sizes),
             "mean_return_last_10": float(np.mean(tail)) if tail else None,
             "wall_time_s": round(self.wall_time_s, 1),
+            "reference_update_s": (
+                None if self.reference_update_s is None else round(self.reference_update_s, 1)
+            ),
         }
         self.folder.update_provenance(
             status="complete",
-            steps_done=self.model.num_timesteps,
+            steps_done=self.steps_done,
             wall_time_s=round(self.wall_time_s, 1),
         )
         write_json(self.folder.file(RunFolder.SUMMARY), summary)
@@ -394,25 +589,46 @@ def train(config: RunConfig, root=None, progress: bool = True, fitness_workers=1
                 return folder
         else:
             folder.create(config.to_dict(), config.profile, config.seed)
-        trainer: Trainer | None = None
-        try:
-            trainer = Trainer(config, folder, progress, fitness_workers)
-            trainer.restore()
-            folder.update_provenance(status="running", error=None)
-            learner = type(trainer.model)
-            folder.record_session(
-                from_step=trainer.model.num_timesteps,
-                learner=f"{learner.__module__}.{learner.__qualname__}",
-                fitness_workers=fitness_workers,
-            )
-            trainer.run()
-        except Exception as e:
-            folder.update_provenance(status="failed", error=f"{type(e).__name__}: {e}")
-            raise
-        finally:
-            if trainer is not None:
-                trainer.close()
+        if config.agents == 1:
+            with _marked_failed_on_error(folder):
+                trainer = Trainer(config, folder, progress, fitness_workers)
+                try:
+                    trainer.resume_and_run(fitness_workers)
+                finally:
+                    trainer.close()
+            return folder
+    # Several agents: the lead agent holds the lock while it trains, so that an agent outliving
+    # a killed driver for a moment can never meet the run resumed.
+    from .parallel import train_agents
+
+    with _marked_failed_on_error(folder):
+        train_agents(config, folder, progress, fitness_workers)
     return folder
+
+
+@contextmanager
+def _marked_failed_on_error(folder: RunFolder) -> Iterator[None]:
+    """A run whose training raises is marked failed with its error (not one that another
+    process is training)."""
+    try:
+        yield
+    except RunLockedError:
+        raise
+    except Exception as e:
+        folder.update_provenance(status="failed", error=f"{type(e).__name__}: {e}")
+        raise
+
+
+AGENT_STATE = "agent.json"
+"""The JSON state of one agent's part of a checkpoint, when the run has several."""
+
+
+def _digest(module: torch.nn.Module) -> str:
+    """A fingerprint of a network's weights (to check that the agents' replicas agree)."""
+    h = hashlib.sha256()
+    for tensor in module.state_dict().values():
+        h.update(tensor.detach().cpu().numpy().tobytes())
+    return h.hexdigest()[:16]
 
 
 def _jsonable(value: Any) -> Any:

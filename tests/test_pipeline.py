@@ -38,7 +38,7 @@ def test_reproduce_trains_through_papermill_then_skips(tmp_path, capsys):
 def test_the_analysis_lanes_hold_every_analysis_notebook_once_and_claims_last():
     names = [name for lane in pipeline.ANALYSIS_LANES for name in lane]
     assert sorted(names) == sorted(pipeline.ANALYSIS_NOTEBOOKS)
-    assert pipeline.ANALYSIS_LANES[-1] == ("99_claims.ipynb",)
+    assert pipeline.ANALYSIS_LANES[-1] == ("13_parallel_training.ipynb", "99_claims.ipynb")
     order = pipeline.ANALYSIS_NOTEBOOKS
     for lane in pipeline.ANALYSIS_LANES:  # a lane keeps the fingerprint order
         assert list(lane) == sorted(lane, key=order.index)

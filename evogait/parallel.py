@@ -1,0 +1,364 @@
+"""§4.7's parallel training (Fig. 10): N agents, each with its own environment and replay
+buffer, training one global network by synchronous averaged gradients.
+
+Each agent is a ``training.Trainer`` in a Ray actor of its own (one CPU). The agents form a
+``torch.distributed`` group (gloo): at every SAC gradient step each computes the gradients of
+its own batch, the group averages them, and every agent applies the same Adam step to the same
+average, so the agents' networks stay one network, bit for bit (checked at the end of the run).
+Agents on one machine average through shared memory (``SharedGradients``: a gloo all-reduce of
+the critics' 0.66 MB took 2-3 ms there, a fifth of an update); across machines, gloo's.
+
+This is the paper's "aggregates and averages the gradient data uploaded by these Agents ... and
+finally updates all the Agents" with the global network replicated on every agent instead of
+sent from a driver: the same parameters without the round trip.
+
+What the paper leaves open, as chosen here (``docs/interpretations.md``):
+
+- the gradients are averaged at every gradient step of SAC (one per environment step of each
+  agent, as Table 4's single-process SAC), not once per episode;
+- the run's steps count across agents: N agents each take 1/N of the schedule's steps (so also
+  1/N of its random-action steps and of its gradient steps, each on N batches), and the
+  reference updates and checkpoints fall at the same steps of the run as in a single process;
+- the reference optimizer (Algorithms 1-2) runs on agent 0 while the others wait, as Fig. 10's
+  main thread does, and its fitness episodes go to the agents' buffers in turn, so that their
+  share of all the experience is the single process's.
+
+With one agent this computes exactly what the single-process trainer does (tested).
+"""
+
+from __future__ import annotations
+
+import datetime
+import hashlib
+import os
+import shutil
+import socket
+import tempfile
+from contextlib import nullcontext
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+import torch
+import torch.distributed as dist
+
+from . import paper
+from .analysis import parallel_table_path
+from .experiments import RunConfig, make_run_config
+from .store import RunFolder, read_json, results_root, write_json
+from .training import Trainer, train
+
+TEAM_TIMEOUT_S = 6 * 3600
+"""How long an agent waits for the others at a synchronisation point before it gives up (the
+reference update of a ``paper`` run keeps the others waiting for minutes)."""
+
+
+class SharedGradients:
+    """The mean of the agents' gradients through shared memory, for agents on one machine.
+
+    Each agent writes its flattened gradients into its row of a file-backed tensor (in
+    ``/dev/shm`` where there is one), meets the others at a barrier, and sums the rows in rank
+    order, so that every agent computes the same mean bit for bit. The barrier is made of
+    pipes: each agent sends its rank to every other agent's FIFO and reads until it has one
+    token from each; the kernel orders the writes to memory before the wake-up on every
+    architecture. Two sets of rows alternate, so one barrier per average suffices: an agent
+    overwrites a set only after a later barrier, which every agent passes only once it has read
+    that set."""
+
+    def __init__(self, folder: Path, rank: int, size: int):
+        self.folder, self.rank, self.size = folder, rank, size
+        self.rows: dict[int, torch.Tensor] = {}
+        """Per size of gradients (each optimizer's), its two sets of rows: (2, agents, size)."""
+        self.parity = 0
+        self.passed = 0
+        self.tokens = [0] * size
+        self.inbox = os.open(folder / f"barrier-{rank}", os.O_RDWR)
+        self.outboxes: list[int] = []
+
+    def connect(self) -> None:
+        """Open the other agents' FIFOs (once every agent has opened its own)."""
+        self.outboxes = [
+            os.open(self.folder / f"barrier-{k}", os.O_WRONLY)
+            for k in range(self.size)
+            if k != self.rank
+        ]
+
+    def _rows(self, n: int) -> torch.Tensor:
+        """The shared rows for gradients of ``n`` numbers, mapped at first use (every agent
+        maps the same file; whoever maps it first creates it, at the same size)."""
+        if n not in self.rows:
+            path = str(self.folder / f"gradients-{n}")
+            flat = torch.from_file(path, shared=True, size=2 * self.size * n)
+            self.rows[n] = flat.view(2, self.size, n)
+        return self.rows[n]
+
+    @staticmethod
+    def create(folder: Path, size: int) -> None:
+        """The FIFOs of ``size`` agents in ``folder`` (by the lead, before the others start)."""
+        for k in range(size):
+            os.mkfifo(folder / f"barrier-{k}")
+
+    def average(self, parameters: list[torch.Tensor]) -> None:
+        grads = [p.grad for p in parameters if p.grad is not None]
+        n = sum(g.numel() for g in grads)
+        rows = self._rows(n)[self.parity]
+        torch.cat([g.reshape(-1) for g in grads], out=rows[self.rank])
+        self._barrier()
+        mean = rows.sum(0).div_(self.size)
+        offset = 0
+        for g in grads:
+            g.copy_(mean[offset : offset + g.numel()].view_as(g))
+            offset += g.numel()
+        self.parity ^= 1
+
+    def _barrier(self) -> None:
+        self.passed += 1
+        for fd in self.outboxes:
+            os.write(fd, bytes([self.rank]))
+        others = [k for k in range(self.size) if k != self.rank]
+        while any(self.tokens[k] < self.passed for k in others):
+            for sender in os.read(self.inbox, 4096):
+                self.tokens[sender] += 1
+
+    def close(self) -> None:
+        for fd in [self.inbox, *self.outboxes]:
+            os.close(fd)
+
+
+class GlooTeam:
+    """The agents of one run as a ``torch.distributed`` gloo group (``training.Solo``'s
+    interface): rank 0 is the lead agent. ``node`` names the agent's machine: when all agents
+    share one, gradients are averaged through ``SharedGradients``, else by gloo's all-reduce;
+    its files are named ``name`` (the run's, in its store: a killed session's are replaced by the
+    next's, the lead holding the run's lock)."""
+
+    def __init__(self, address: str, rank: int, size: int, node: str, name: str):
+        dist.init_process_group(
+            "gloo",
+            init_method=f"tcp://{address}",
+            rank=rank,
+            world_size=size,
+            timeout=datetime.timedelta(seconds=TEAM_TIMEOUT_S),
+        )
+        self.rank = rank
+        self.size = size
+        self.shared: SharedGradients | None = None
+        nodes = self.gather(node)
+        folder = None
+        if rank == 0 and nodes is not None and len(set(nodes)) == 1:
+            shm = Path("/dev/shm") if Path("/dev/shm").is_dir() else Path(tempfile.gettempdir())
+            folder = shm / f"evogait-agents-{name}"
+            shutil.rmtree(folder, ignore_errors=True)
+            folder.mkdir()
+            SharedGradients.create(folder, size)
+        folder = self.broadcast(folder)
+        if folder is not None:
+            self.shared = SharedGradients(folder, rank, size)
+            self.barrier()
+            self.shared.connect()
+        self._folder = folder
+
+    def gradient_reducer(self, parameters: list[torch.Tensor]) -> None:
+        """Replace every parameter's gradient by its mean over the agents."""
+        if self.shared is not None:
+            self.shared.average(parameters)
+            return
+        grads = [p.grad for p in parameters if p.grad is not None]
+        flat = torch.cat([g.reshape(-1) for g in grads])
+        dist.all_reduce(flat)
+        flat /= self.size
+        offset = 0
+        for g in grads:
+            g.copy_(flat[offset : offset + g.numel()].view_as(g))
+            offset += g.numel()
+
+    def share_parameters(self, module: torch.nn.Module) -> None:
+        for tensor in module.state_dict().values():
+            dist.broadcast(tensor, src=0)
+
+    def broadcast(self, value: Any) -> Any:
+        box = [value]
+        dist.broadcast_object_list(box, src=0)
+        return box[0]
+
+    def gather(self, value: Any) -> list[Any] | None:
+        """Every agent's ``value`` on the lead (in rank order); None on the others."""
+        values: list[Any] | None = [None] * self.size if self.rank == 0 else None
+        dist.gather_object(value, values, dst=0)
+        return values
+
+    def scatter(self, shares: list[Any]) -> Any:
+        """The lead's ``shares[k]`` on agent k (the others' ``shares`` are ignored)."""
+        box: list[Any] = [None]
+        dist.scatter_object_list(box, shares if self.rank == 0 else None, src=0)
+        return box[0]
+
+    def barrier(self) -> None:
+        dist.barrier()
+
+    def close(self) -> None:
+        """Leave the group without waiting for the others (one may have failed). The lead
+        removes the shared memory: after a run's end every agent is done with it (the run ends
+        on gathers that the lead passes only once every agent has reached them); after a
+        failure the others are stopped, and a mapped file outlives its name."""
+        if self.shared is not None:
+            self.shared.close()
+            if self.rank == 0 and self._folder is not None:
+                shutil.rmtree(self._folder, ignore_errors=True)
+        dist.destroy_process_group()
+
+
+class Agent:
+    """One agent of a parallel run, in a Ray actor: a ``Trainer`` on a ``GlooTeam``. The lead
+    holds the run's training lock (``RunFolder.training_lock``) while it trains."""
+
+    def __init__(self, config: dict[str, Any], root: str, rank: int, progress: bool):
+        self.config = RunConfig.from_dict(config)
+        self.folder = RunFolder(root, self.config.run_id)
+        self.rank = rank
+        self.progress = progress
+        self.trainer: Trainer | None = None
+
+    def rendezvous(self) -> str:
+        """An address on this agent's node where the group can meet (the lead's)."""
+        import ray
+
+        with socket.socket() as s:
+            s.bind(("", 0))
+            port = s.getsockname()[1]
+        return f"{ray.util.get_node_ip_address()}:{port}"
+
+    def train(self, address: str, fitness_workers: int) -> dict[str, Any]:
+        """Join the group at ``address`` and train the run to its end (from its checkpoint)."""
+        import ray
+
+        node = ray.get_runtime_context().get_node_id()
+        with self.folder.training_lock() if self.rank == 0 else nullcontext():
+            store = hashlib.sha256(str(self.folder.path.resolve()).encode()).hexdigest()[:8]
+            name = f"{self.config.run_id}-{store}"
+            team = GlooTeam(address, self.rank, self.config.agents, node, name)
+            try:
+                self.trainer = Trainer(
+                    self.config, self.folder, self.progress, fitness_workers, team
+                )
+                return self.trainer.resume_and_run(fitness_workers)
+            finally:
+                if self.trainer is not None:
+                    self.trainer.close()
+                team.close()
+
+
+def train_agents(config: RunConfig, folder: RunFolder, progress: bool, fitness_workers: int):
+    """Train ``config`` (``config.agents`` agents) into ``folder``: on the Ray cluster at
+    ``$RAY_ADDRESS`` when set (a store path that every node shares), else on a Ray started for
+    the call with one CPU per agent (more agents than cores are time-sliced). Returns the run's
+    summary; the first agent to fail stops the others and its error is raised."""
+    import ray
+
+    started_here = not ray.is_initialized()
+    if started_here:
+        # Ray runs its workers at niceness 15 unless told otherwise: beside any other process
+        # the agents would then starve (and a benchmark would measure the scheduler)
+        os.environ.setdefault("RAY_worker_niceness", "0")
+        cluster = os.environ.get("RAY_ADDRESS")
+        cpus = None if cluster else max(config.agents, os.cpu_count() or 1)
+        # "local": a Ray of this call's own, never another one that happens to run here
+        address = cluster or "local"
+        ray.init(address=address, num_cpus=cpus, log_to_driver=progress, include_dashboard=False)
+    actor: Any = ray.remote(num_cpus=1)(Agent)
+    root = str(folder.path.parent.parent.resolve())
+    data = asdict(config)
+    agents = [actor.remote(data, root, rank, progress) for rank in range(config.agents)]
+    try:
+        address = ray.get(agents[0].rendezvous.remote())
+        pending = [a.train.remote(address, fitness_workers) for a in agents]
+        results = {ref: None for ref in pending}
+        while pending:
+            (ready,), pending = ray.wait(pending, num_returns=1)
+            try:
+                results[ready] = ray.get(ready)
+            except ray.exceptions.RayTaskError as e:
+                raise e.as_instanceof_cause() from None
+        return next(iter(results.values()))
+    finally:
+        for a in agents:
+            ray.kill(a)
+        if started_here:
+            ray.shutdown()
+
+
+MEASURED_AGENTS = (1, 2, 4)
+"""§4.7's measurement on a 2-core machine: one process, one agent per core, and 4 agents
+time-sliced (those the profile's steps can be shared by)."""
+
+
+def parallel_store(profile: str, root=None) -> Path:
+    """The store of §4.7's measurement: its own, so that its single-process run is trained beside
+    the parallel ones (the grid's run of the same id was timed beside other runs)."""
+    return results_root(root) / "parallel" / profile
+
+
+def measure_parallel(
+    profile: str,
+    terrain: str = "flat",
+    seed: int = 0,
+    agents: tuple[int, ...] = MEASURED_AGENTS,
+    root=None,
+    progress: bool = True,
+) -> pd.DataFrame:
+    """§4.7 on this machine: group 2 on ``terrain`` trained to the profile's steps by one process
+    and by each count of ``agents``, one after another, into ``parallel_store`` (a run already
+    complete there is read, not retrained). Per count: wall time, steps/s, final reward, the
+    time in reference updates, the CPU, and Amdahl's law from the single run's serial fraction
+    (its reference updates) at that count and at the paper's 10 agents (a projection).
+
+    Records the claims' input, ``tables/parallel_<profile>.json``: the most agents that this
+    machine's cores run side by side against one process."""
+    store = parallel_store(profile, root)
+    rows = []
+    cpus: set[str] = set()
+    for n in agents:
+        try:
+            config = make_run_config(2, terrain, seed, profile, agents=n)
+        except ValueError as e:  # the profile's steps cannot be shared by n agents
+            print(f"{n} agents left out: {e}")
+            continue
+        folder = train(config, store, progress)
+        summary = folder.summary()
+        run_cpus = {s["machine"]["processor"] for s in folder.provenance()["sessions"]}
+        cpus |= run_cpus
+        rows.append(
+            {
+                "agents": n,
+                "wall_time_s": summary["wall_time_s"],
+                "steps_per_s": summary["training_steps"] / summary["wall_time_s"],
+                "final_reward": summary["mean_return_last_10"],
+                "reference_update_s": summary.get("reference_update_s"),
+                "cpu": ", ".join(sorted(run_cpus)),
+                "run_id": config.run_id,
+            }
+        )
+    table = pd.DataFrame(rows).set_index("agents")
+    single = table.loc[1]
+    serial = single["reference_update_s"] / single["wall_time_s"]
+    table["speed_up"] = single["wall_time_s"] / table["wall_time_s"]
+    table["amdahl_speed_up"] = 1 / (serial + (1 - serial) / table.index)
+    side_by_side = [n for n in table.index if 1 < n <= (os.cpu_count() or 1)]
+    measured = {
+        "single_s": float(single["wall_time_s"]),
+        "seeds": 1,
+        "serial_fraction": float(serial),
+        "projected_speed_up": {
+            str(paper.PARALLEL_AGENTS): 1 / (serial + (1 - serial) / paper.PARALLEL_AGENTS)
+        },
+        "same_cpu": len(cpus) == 1,
+        "cores": os.cpu_count(),
+    }
+    if side_by_side:
+        n = max(side_by_side)
+        measured |= {"agents": n, "parallel_s": float(table.loc[n, "wall_time_s"])}
+    path = parallel_table_path(profile, root)
+    recorded = read_json(path) if path.exists() else {}
+    write_json(path, {**recorded, terrain: measured})
+    return table

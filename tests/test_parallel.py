@@ -1,0 +1,96 @@
+"""§4.7's parallel agents (``evogait.parallel``) under the smoke profile: one agent is the
+single-process run, two share the run's steps and stay one network, a killed run resumes."""
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+import torch
+
+from evogait.experiments import make_run_config
+from evogait.parallel import train_agents
+from evogait.store import CorruptRunError, RunFolder, RunLockedError
+from evogait.training import train
+
+
+def _same_run(a: RunFolder, b: RunFolder) -> None:
+    assert a.episodes().equals(b.episodes())
+    assert a.candidates().equals(b.candidates())
+    pa, pb = (torch.load(f.file(RunFolder.POLICY), weights_only=True) for f in (a, b))
+    assert pa.keys() == pb.keys() and all(torch.equal(pa[k], pb[k]) for k in pa)
+
+
+def test_one_agent_on_ray_computes_the_single_process_run(tmp_path):
+    config = make_run_config(2, "flat", 0, "smoke")
+    alone = train(config, root=tmp_path / "alone", progress=False)
+    folder = RunFolder(tmp_path / "team", config.run_id)
+    folder.create(config.to_dict(), config.profile, config.seed)
+    train_agents(config, folder, progress=False, fitness_workers=1)
+    _same_run(folder, alone)
+
+
+def test_two_agents_share_the_runs_steps_and_its_updates(tmp_path):
+    config = make_run_config(2, "flat", 0, "smoke", agents=2)
+    assert (
+        "-a2-" in config.run_id and "agents" not in make_run_config(2, "flat", 0, "smoke").to_dict()
+    )
+    folder = train(config, root=tmp_path, progress=False)
+    summary = folder.summary()
+    assert summary["training_steps"] == 300
+    episodes = folder.episodes()
+    assert set(episodes["agent"]) == {0, 1}
+    assert list(episodes["episode"]) == list(range(len(episodes)))
+    assert episodes["end_step"].is_monotonic_increasing and (episodes["end_step"] % 2 == 0).all()
+    assert [r["step"] for r in folder.references()] == [100, 200]
+    assert summary["replay_buffer_size"] == 300 + summary["ec_transitions"]
+    assert folder.provenance()["sessions"][-1]["agents"] == 2
+
+
+def test_uneven_agents_are_refused_with_the_valid_counts():
+    with pytest.raises(ValueError, match=r"learning_starts not a multiple of 4.*\[1, 2, 5"):
+        make_run_config(2, "flat", 0, "smoke", agents=4)
+    with pytest.raises(ValueError, match="td3 has none"):
+        make_run_config(2, "flat", 0, "smoke", algorithm="td3", agents=2)
+
+
+def test_a_killed_parallel_run_resumes_and_matches_an_uninterrupted_one(tmp_path):
+    config = make_run_config(2, "flat", 3, "smoke", agents=2)
+    whole = train(config, root=tmp_path / "whole", progress=False)
+    root = tmp_path / "killed"
+    command = [sys.executable, "-m", "evogait", "train", "--group", "2", "--seed", "3"]
+    proc = subprocess.Popen(
+        [*command, "--agents", "2", "--results", str(root)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,  # its Ray goes down with it
+    )
+    folder = RunFolder(root, config.run_id)
+    while folder.latest_checkpoint() is None and proc.poll() is None:  # pytest-timeout guards
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    while True:  # its agents, orphaned, end when they see their Ray gone; the lead holds the lock
+        try:
+            with folder.training_lock():
+                break
+        except RunLockedError:
+            time.sleep(0.1)
+    checkpoint = folder.latest_checkpoint()
+    assert not folder.complete and checkpoint is not None
+    killed_at = json.loads((checkpoint / "agent-1" / "agent.json").read_text())["num_timesteps"]
+
+    damaged = RunFolder(tmp_path / "damaged", config.run_id)
+    shutil.copytree(folder.path, damaged.path)
+    shutil.rmtree(damaged.latest_checkpoint() / "agent-1")
+    with pytest.raises(CorruptRunError, match="agent-1"):
+        train(config, root=damaged.path.parent.parent, progress=False)
+
+    resumed = train(config, root=root, progress=False)
+    _same_run(resumed, whole)
+    sessions = resumed.provenance()["sessions"]
+    assert [s["from_step"] for s in sessions] == [0, 2 * killed_at]
