@@ -24,7 +24,6 @@ the run's own clock (the agents' start-up on Ray is printed apart).
 
 from __future__ import annotations
 
-import functools
 import os
 import statistics
 import tempfile
@@ -327,13 +326,17 @@ PARALLEL_STEPS = 4000
 PARALLEL_ROUNDS = 3
 
 
+def register_parallel_profile() -> None:
+    """The parallel bench's profile (a plain function: Ray's setup hook takes no partial)."""
+    register_bench_profile("bench-parallel", PARALLEL_STEPS)
+
+
 def bench_parallel() -> None:
     import ray
 
     from evogait.training import train
 
-    register = functools.partial(register_bench_profile, "bench-parallel", PARALLEL_STEPS)
-    register()
+    register_parallel_profile()
     agents = 2
     os.environ.setdefault("RAY_worker_niceness", "0")
     ray.init(
@@ -341,7 +344,7 @@ def bench_parallel() -> None:
         num_cpus=max(agents, os.cpu_count() or 1),
         include_dashboard=False,
         log_to_driver=False,
-        runtime_env={"worker_process_setup_hook": register},
+        runtime_env={"worker_process_setup_hook": register_parallel_profile},
     )
     rates: dict[int, list[float]] = {1: [], agents: []}
     overhead: list[float] = []
