@@ -356,8 +356,8 @@ def _lent_to_me(holder: dict[str, Any]) -> bool:
 
 
 def list_runs(root: str | Path | None = None) -> pd.DataFrame:
-    """One row per run folder: id, group, terrain, algorithm, V_d, pushes, seed, profile,
-    status (complete, resumable, started, failed with its error, or corrupt), wall time."""
+    """One row per run folder: id, group, terrain, algorithm, V_d, pushes, agents, seed,
+    profile, status (complete, resumable, started, failed with its error, or corrupt), wall time."""
     rows = []
     runs = results_root(root) / "runs"
     for folder in sorted(runs.iterdir()) if runs.exists() else []:
@@ -370,6 +370,7 @@ def list_runs(root: str | Path | None = None) -> pd.DataFrame:
             row.update({k: cfg[k] for k in ("group", "terrain", "algorithm")})
             row["V_d"] = cfg["env"]["desired_speed_m_s"]
             row["pushes"] = cfg["env"]["pushes"]
+            row["agents"] = cfg.get("agents", 1)  # written only when several
             row.update({k: cfg[k] for k in ("seed", "profile")})
             status = (
                 "complete"

@@ -14,7 +14,7 @@ import torch
 
 from evogait.experiments import make_run_config
 from evogait.parallel import train_agents
-from evogait.store import CorruptRunError, RunFolder, RunLockedError
+from evogait.store import CorruptRunError, RunFolder, RunLockedError, list_runs
 from evogait.training import train
 
 
@@ -49,6 +49,7 @@ def test_two_agents_share_the_runs_steps_and_its_updates(tmp_path):
     assert [r["step"] for r in folder.references()] == [100, 200]
     assert summary["replay_buffer_size"] == 300 + summary["ec_transitions"]
     assert folder.provenance()["sessions"][-1]["agents"] == 2
+    assert list(list_runs(tmp_path)["agents"]) == [2]
 
 
 def test_uneven_agents_are_refused_with_the_valid_counts():
