@@ -99,18 +99,13 @@ class SharedGradients:
         for k in range(size):
             os.mkfifo(folder / f"barrier-{k}")
 
-    def average(self, parameters: list[torch.Tensor]) -> None:
-        grads = [p.grad for p in parameters if p.grad is not None]
-        n = sum(g.numel() for g in grads)
-        rows = self._rows(n)[self.parity]
+    def average(self, grads: list[torch.Tensor]) -> torch.Tensor:
+        """The agents' mean of ``grads``, flattened."""
+        rows = self._rows(sum(g.numel() for g in grads))[self.parity]
         torch.cat([g.reshape(-1) for g in grads], out=rows[self.rank])
         self._barrier()
-        mean = rows.sum(0).div_(self.size)
-        offset = 0
-        for g in grads:
-            g.copy_(mean[offset : offset + g.numel()].view_as(g))
-            offset += g.numel()
         self.parity ^= 1
+        return rows.sum(0).div_(self.size)
 
     def _barrier(self) -> None:
         self.passed += 1
@@ -161,13 +156,13 @@ class GlooTeam:
 
     def gradient_reducer(self, parameters: list[torch.Tensor]) -> None:
         """Replace every parameter's gradient by its mean over the agents."""
-        if self.shared is not None:
-            self.shared.average(parameters)
-            return
         grads = [p.grad for p in parameters if p.grad is not None]
-        flat = torch.cat([g.reshape(-1) for g in grads])
-        dist.all_reduce(flat)
-        flat /= self.size
+        if self.shared is not None:
+            flat = self.shared.average(grads)
+        else:
+            flat = torch.cat([g.reshape(-1) for g in grads])
+            dist.all_reduce(flat)
+            flat /= self.size
         offset = 0
         for g in grads:
             g.copy_(flat[offset : offset + g.numel()].view_as(g))

@@ -73,9 +73,12 @@ def test_a_killed_parallel_run_resumes_and_matches_an_uninterrupted_one(tmp_path
     folder = RunFolder(root, config.run_id)
     while folder.latest_checkpoint() is None and proc.poll() is None:  # pytest-timeout guards
         time.sleep(0.05)
-    os.killpg(proc.pid, signal.SIGKILL)
+    lead = folder.lock_holder()  # the lead agent holds the run's lock while it trains
+    assert lead is not None
+    os.kill(lead["pid"], signal.SIGKILL)  # a worker killed mid-run ...
+    os.killpg(proc.pid, signal.SIGKILL)  # ... and its driver with its Ray
     proc.wait()
-    while True:  # its agents, orphaned, end when they see their Ray gone; the lead holds the lock
+    while True:  # the other agent, orphaned, ends when it sees its Ray gone
         try:
             with folder.training_lock():
                 break
