@@ -152,7 +152,6 @@ class GlooTeam:
             self.shared = SharedGradients(folder, rank, size)
             self.barrier()
             self.shared.connect()
-        self._folder = folder
 
     def gradient_reducer(self, parameters: list[torch.Tensor]) -> None:
         """Replace every parameter's gradient by its mean over the agents."""
@@ -199,8 +198,8 @@ class GlooTeam:
         failure the others are stopped, and a mapped file outlives its name."""
         if self.shared is not None:
             self.shared.close()
-            if self.rank == 0 and self._folder is not None:
-                shutil.rmtree(self._folder, ignore_errors=True)
+            if self.rank == 0:
+                shutil.rmtree(self.shared.folder, ignore_errors=True)
         dist.destroy_process_group()
 
 
@@ -237,7 +236,7 @@ class Agent:
                 self.trainer = Trainer(
                     self.config, self.folder, self.progress, fitness_workers, team
                 )
-                return self.trainer.resume_and_run(fitness_workers)
+                return self.trainer.resume_and_run()
             finally:
                 if self.trainer is not None:
                     self.trainer.close()
@@ -267,15 +266,15 @@ def train_agents(config: RunConfig, folder: RunFolder, progress: bool, fitness_w
     agents = [actor.remote(data, root, rank, progress) for rank in range(config.agents)]
     try:
         address = ray.get(agents[0].rendezvous.remote())
-        pending = [a.train.remote(address, fitness_workers) for a in agents]
-        results = {ref: None for ref in pending}
-        while pending:
+        runs = [a.train.remote(address, fitness_workers) for a in agents]
+        pending = runs
+        while pending:  # in the order they end, so that the first failure is raised at once
             (ready,), pending = ray.wait(pending, num_returns=1)
             try:
-                results[ready] = ray.get(ready)
+                ray.get(ready)
             except ray.exceptions.RayTaskError as e:
                 raise e.as_instanceof_cause() from None
-        return next(iter(results.values()))
+        return ray.get(runs[0])
     finally:
         for a in agents:
             ray.kill(a)

@@ -264,6 +264,8 @@ class Trainer:
         if self.team.size != config.agents:
             raise ValueError(f"a team of {self.team.size} cannot train {config.agents} agents")
         self.progress = progress and self.lead
+        self.fitness_workers = fitness_workers
+        """Processes that evaluate the lead's fitness episodes."""
         torch.set_num_threads(config.torch_threads)
         seed = agent_seed(config.seed, self.team.rank)
         self._seed_everything(seed)
@@ -326,7 +328,7 @@ class Trainer:
         """Training steps of the run so far, every agent's."""
         return self.model.num_timesteps * self.team.size
 
-    def resume_and_run(self, fitness_workers: int = 1) -> dict[str, Any]:
+    def resume_and_run(self) -> dict[str, Any]:
         """Continue from the last checkpoint, record the session in the provenance, train to
         the end and finalise."""
         self.restore()
@@ -336,7 +338,7 @@ class Trainer:
             session: dict[str, Any] = dict(
                 from_step=self.steps_done,
                 learner=f"{learner.__module__}.{learner.__qualname__}",
-                fitness_workers=fitness_workers,
+                fitness_workers=self.fitness_workers,
             )
             if self.team.size > 1:
                 session["agents"] = self.team.size
@@ -346,6 +348,7 @@ class Trainer:
     def run(self) -> dict[str, Any]:
         """Train to the end of the schedule (resuming from the last checkpoint) and finalise."""
         plan = UpdatePlan(self.config)
+        boundaries = plan.boundaries()
         self._update_steps = plan.update_steps()
         updates = set(self._update_steps)
         started = time.perf_counter()
@@ -358,7 +361,7 @@ class Trainer:
             unit="step",
         )
         try:
-            for boundary in plan.boundaries():
+            for boundary in boundaries:
                 if boundary <= self.model.num_timesteps:
                     continue
                 self.model.learn(
@@ -371,7 +374,7 @@ class Trainer:
                     self.update_reference(boundary * self.team.size)
                 self.wall_time_s += time.perf_counter() - started
                 started = time.perf_counter()
-                if boundary < plan.boundaries()[-1]:
+                if boundary < boundaries[-1]:
                     self.checkpoint()
         finally:
             self._bar.close()
@@ -478,9 +481,10 @@ class Trainer:
 
         def write(folder: Path | None) -> None:
             folder = self.team.broadcast(folder)
-            agent_state = self._save_agent(self._agent_folder(folder))
+            agent_folder = self._agent_folder(folder)
+            agent_state = self._save_agent(agent_folder)
             if self.team.size > 1:
-                write_json(self._agent_folder(folder) / AGENT_STATE, _jsonable(agent_state))
+                write_json(agent_folder / AGENT_STATE, _jsonable(agent_state))
                 agent_state = {}
             self.team.barrier()
             if not self.lead:
@@ -593,7 +597,7 @@ def train(config: RunConfig, root=None, progress: bool = True, fitness_workers=1
             with _marked_failed_on_error(folder):
                 trainer = Trainer(config, folder, progress, fitness_workers)
                 try:
-                    trainer.resume_and_run(fitness_workers)
+                    trainer.resume_and_run()
                 finally:
                     trainer.close()
             return folder
