@@ -372,9 +372,21 @@ def bench_parallel() -> None:
     print(f"  speed-up                : {median[agents] / median[1]:8.2f}  (target >= 1.5)")
 
 
+BENCHES = {
+    "environment": bench_environment,
+    "sac": bench_sac_update,
+    "ga": bench_ga_generation,
+    "training": bench_training,
+    "parallel": bench_parallel,
+}
+
 if __name__ == "__main__":
-    bench_environment()
-    bench_sac_update()
-    bench_ga_generation()
-    bench_training()
-    bench_parallel()
+    import argparse
+
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("benches", nargs="*", help=f"some of {', '.join(BENCHES)} (default: all)")
+    chosen = parser.parse_args().benches or list(BENCHES)
+    if unknown := [name for name in chosen if name not in BENCHES]:
+        parser.error(f"unknown bench {', '.join(unknown)}; choose from {', '.join(BENCHES)}")
+    for name in chosen:
+        BENCHES[name]()

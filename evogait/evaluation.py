@@ -30,6 +30,7 @@ from .store import (
     CorruptRunError,
     RunFolder,
     atomic_write,
+    folder_lock,
     read_arrays,
     read_json,
     results_root,
@@ -346,19 +347,25 @@ def walking_record(
     """The walking test of a complete run under ``settings``, from its record in the store, or
     run and recorded (atomically) when missing or made with another policy; with
     ``compute=False`` None instead of running it (and for a run that is not complete)."""
-    path = walking_folder(config, root) / f"{settings.name(config)}.json"
+    folder = walking_folder(config, root)
+    path = folder / f"{settings.name(config)}.json"
     if not compute and not RunFolder(root, config.run_id).complete:
         return None
     digest = _policy_digest(config, root)
-    if path.exists():
-        record = read_json(path)
-        if isinstance(record, dict) and record.get("policy_sha256") == digest:
+
+    def recorded() -> dict[str, Any] | None:
+        record = read_json(path) if path.exists() else None
+        valid = isinstance(record, dict) and record.get("policy_sha256") == digest
+        return record if valid else None
+
+    if (record := recorded()) is not None or not compute:
+        return record
+    with folder_lock(folder):  # another process may be running the same test
+        if (record := recorded()) is not None:
             return record
-    if not compute:
-        return None
-    record = walking_test(config, root, settings.episodes, settings.duration_s, settings.pushes)
-    record["policy_sha256"] = digest
-    write_json(path, _jsonable(record))
+        record = walking_test(config, root, settings.episodes, settings.duration_s, settings.pushes)
+        record["policy_sha256"] = digest
+        write_json(path, _jsonable(record))
     return record
 
 
@@ -371,15 +378,23 @@ def walking_trace(
     """``evaluate_run``'s trace of a complete run (seed 0), from the store when it holds one of
     the same policy and settings, else simulated and written there (``walking_folder``)."""
     resolved = config.env.pushes if pushes is None else pushes
-    path = walking_folder(config, root) / f"trace-d{duration_s:g}s-{_pushes_tag(resolved)}.npz"
+    folder = walking_folder(config, root)
+    path = folder / f"trace-d{duration_s:g}s-{_pushes_tag(resolved)}.npz"
     digest = np.array(_policy_digest(config, root))
-    if path.exists():
-        trace = read_arrays(path)
-        if str(trace.get("policy_sha256")) == str(digest):
+
+    def recorded() -> dict[str, np.ndarray] | None:
+        trace = read_arrays(path) if path.exists() else None
+        valid = trace is not None and str(trace.get("policy_sha256")) == str(digest)
+        return trace if valid else None
+
+    if (trace := recorded()) is not None:
+        return trace
+    with folder_lock(folder):  # another process may be simulating the same trace
+        if (trace := recorded()) is not None:
             return trace
-    trace = evaluate_run(config, root, pushes=pushes, duration_s=duration_s)
-    trace["policy_sha256"] = digest
-    write_arrays(path, trace)
+        trace = evaluate_run(config, root, pushes=pushes, duration_s=duration_s)
+        trace["policy_sha256"] = digest
+        write_arrays(path, trace)
     return trace
 
 

@@ -49,20 +49,11 @@ ANALYSIS_NOTEBOOKS = (
     "99_claims.ipynb",
 )
 """Rendered after the grid; each one's fingerprint covers those before it in this order."""
-ANALYSIS_LANES = (
-    ("06_walking_performance.ipynb", "08_terrain_power_wsm.ipynb"),
-    (
-        "02_reference_generator.ipynb",
-        "05_training_rewards.ipynb",
-        "11_reward_constituents.ipynb",
-        "12_table5_algorithms.ipynb",
-    ),
-    ("13_parallel_training.ipynb", "99_claims.ipynb"),
-)
-"""The analysis notebooks in lanes: one lane's notebooks render in order (06 and 08 both record
-into ``tables/walking_<profile>.json``), the lanes side by side, except the last, which waits
-for all others: §4.7's measurement times its trainings with nothing beside them, and the claims
-read what every notebook records."""
+RENDERED_ALONE = ("13_parallel_training.ipynb", "99_claims.ipynb")
+"""The last analysis notebooks, rendered one after the other with nothing beside them: §4.7's
+measurement times its trainings alone, and the claims read what every notebook records. The
+others read nothing of one another and render side by side, one per worker (a walking test or
+trace that two of them need is computed once: ``evaluation.walking_record``)."""
 TRAINING_TIMEOUT_S = {"smoke": 900, "quick": 6 * 3600, "paper": 48 * 3600}
 """Papermill's per-cell execution timeout of a training notebook, per profile."""
 ANALYSIS_TIMEOUT_S = 3600
@@ -316,24 +307,24 @@ def reproduce(
         fingerprints[name] = chain
     recording = threading.Lock()
 
-    def render(lane: tuple[str, ...]) -> None:
-        for name in lane:
-            stem = Path(name).stem
-            output = root / "notebooks" / f"{stem}_{profile}.ipynb"
-            if output.exists() and rendered_from.get(name) == fingerprints[name]:
-                progress.say(f"{name}: its inputs are unchanged, not re-rendered")
-                continue
-            progress.say(f"rendering {name}")
-            log = root / "logs" / f"{stem}_{profile}.log"
-            execute_notebook(name, output, parameters[name], ANALYSIS_TIMEOUT_S, log)
-            with recording:
-                rendered_from[name] = fingerprints[name]
-                write_json(record, rendered_from)
+    def render(name: str) -> None:
+        stem = Path(name).stem
+        output = root / "notebooks" / f"{stem}_{profile}.ipynb"
+        if output.exists() and rendered_from.get(name) == fingerprints[name]:
+            progress.say(f"{name}: its inputs are unchanged, not re-rendered")
+            return
+        progress.say(f"rendering {name}")
+        log = root / "logs" / f"{stem}_{profile}.log"
+        execute_notebook(name, output, parameters[name], ANALYSIS_TIMEOUT_S, log)
+        with recording:
+            rendered_from[name] = fingerprints[name]
+            write_json(record, rendered_from)
 
-    *side_by_side, last = [tuple(n for n in lane if n in fingerprints) for lane in ANALYSIS_LANES]
-    with ThreadPoolExecutor(min(workers, len(side_by_side))) as pool:
+    side_by_side = [name for name in ANALYSIS_NOTEBOOKS if name not in RENDERED_ALONE]
+    with ThreadPoolExecutor(workers) as pool:
         list(pool.map(render, side_by_side))
-    render(last)
+    for name in RENDERED_ALONE:
+        render(name)
     print(f"done in {time.perf_counter() - started:.0f} s; results in {root}", flush=True)
 
 

@@ -10,9 +10,12 @@ how it computes SB3's losses' gradients:
 - the squashed Gaussian's log-density gradient is taken in closed form (Haarnoja et al. 2018,
   Appendix C): for u = μ + σ·ε, ∂/∂μ of the Gaussian term cancels and ∂/∂log σ = -1;
 - the actor's loss is differentiated through the critics without their weight gradients (SB3
-  computes them and then zeroes them), and only through the critic that is the minimum;
-- Adam is torch's fused kernel of the same rule (``FusedAdam``), and the soft target update is
-  SB3's two in-place operations on all weights at once (bit-identical to SB3's loop).
+  computes them and then zeroes them), each sample only through the critic that is its minimum
+  (the other critics' matrix products leave its row out), and only into the action's columns;
+- every parameter's gradient is written once per step, so nothing is zeroed;
+- Adam is torch's fused kernel of the same rule, called directly (``FusedAdam.step_fused``), and
+  the soft target update is SB3's two in-place operations on all weights at once (bit-identical
+  to SB3's loop).
 
 Random numbers are drawn in SB3's order (the replay sample from numpy's generator, then the
 actor's noise ε for the batch, then for the next states, each as ``Normal.rsample`` draws it),
@@ -57,13 +60,15 @@ class _Mlp:
         if len(kinds) > 1:
             raise ValueError(f"one activation expected, found {kinds}")
         self.tanh = kinds == {nn.Tanh}
+        self.weights_t = [layer.weight.t() for layer in self.layers]
+        """Transposed views of the weights, made once (they see the in-place updates)."""
 
     def forward(self, x: torch.Tensor, last_activated: bool = False) -> list[torch.Tensor]:
         """Every layer's output, the input first; hidden layers are activated, the last one only
         when ``last_activated`` (the actor's trunk ends in an activation)."""
         outputs = [x]
         for k, layer in enumerate(self.layers):
-            z = torch.addmm(layer.bias, outputs[-1], layer.weight.t())
+            z = torch.addmm(layer.bias, outputs[-1], self.weights_t[k])
             if k < len(self.layers) - 1 or last_activated:
                 z = torch.tanh_(z) if self.tanh else torch.relu_(z)
             outputs.append(z)
@@ -75,29 +80,24 @@ class _Mlp:
         grad: torch.Tensor,
         last_activated: bool = False,
         weights: bool = True,
-        input_grad: bool = False,
+        input_columns: slice | None = None,
     ) -> torch.Tensor | None:
-        """Back-propagate ``grad`` (of the last output); with ``weights`` add each parameter's
-        gradient to its ``.grad``. Returns the input's gradient when ``input_grad``."""
+        """Back-propagate ``grad`` (of the last output); with ``weights`` set each parameter's
+        ``.grad`` to its gradient. Returns the gradient of the input's ``input_columns`` when
+        they are given."""
         for k in range(len(self.layers) - 1, -1, -1):
             layer = self.layers[k]
             if k < len(self.layers) - 1 or last_activated:
                 y = outputs[k + 1]
                 grad = _tanh_backward(grad, y) if self.tanh else _relu_backward(grad, y, 0)
             if weights:
-                _accumulate(layer.weight, grad.t() @ outputs[k])
-                _accumulate(layer.bias, grad.sum(0))
-            if k == 0 and not input_grad:
-                return None
-            grad = grad @ layer.weight
-        return grad
-
-
-def _accumulate(parameter: torch.Tensor, grad: torch.Tensor) -> None:
-    if parameter.grad is None:
-        parameter.grad = grad
-    else:
-        parameter.grad += grad
+                layer.weight.grad = grad.t() @ outputs[k]
+                layer.bias.grad = grad.sum(0)
+            if k > 0:
+                grad = grad @ layer.weight
+            elif input_columns is not None:
+                return grad @ layer.weight[:, input_columns]
+        return None
 
 
 @dataclass
@@ -114,15 +114,54 @@ class _ActorPass:
 
 class FusedAdam(torch.optim.Adam):
     """torch's Adam on its fused kernel, also after loading a state saved by an unfused Adam
-    (whose parameter groups would otherwise switch it back)."""
+    (whose parameter groups would otherwise switch it back).
+
+    ``step_fused()`` is ``step()`` without the Python around the kernel (state lookup, grouping
+    by device, hooks): the same two calls ``step()`` ends in, on state lists gathered once."""
 
     def __init__(self, params: Any, **kwargs: Any):
         super().__init__(params, **{**kwargs, "fused": True, "foreach": None})
+        self._state_lists: tuple[list[torch.Tensor], ...] | None = None
 
     def load_state_dict(self, state_dict: dict[str, Any]) -> None:
         super().load_state_dict(state_dict)
         for group in self.param_groups:
             group.update(fused=True, foreach=None)
+        self._state_lists = None
+
+    def step_fused(self) -> None:
+        """One Adam step of every parameter on its ``.grad``; ``step()`` itself for the first
+        step (which creates the state) and for settings the kernel call below does not pass."""
+        group = self.param_groups[0]
+        plain = len(self.param_groups) == 1 and not (
+            group["amsgrad"] or group["maximize"] or group["decoupled_weight_decay"]
+        )
+        if self._state_lists is None or not plain:
+            self.step()
+            if plain:
+                states = [self.state[p] for p in group["params"]]
+                self._state_lists = tuple(
+                    [state[key] for state in states] for key in ("exp_avg", "exp_avg_sq", "step")
+                )
+            return
+        exp_avgs, exp_avg_sqs, steps = self._state_lists
+        beta1, beta2 = group["betas"]
+        torch._foreach_add_(steps, 1)
+        torch._fused_adam_(
+            group["params"],
+            [p.grad for p in group["params"]],
+            exp_avgs,
+            exp_avg_sqs,
+            [],
+            steps,
+            lr=group["lr"],
+            beta1=beta1,
+            beta2=beta2,
+            weight_decay=group["weight_decay"],
+            eps=group["eps"],
+            amsgrad=False,
+            maximize=False,
+        )
 
 
 class FastSAC(SAC):
@@ -189,8 +228,8 @@ class FastSAC(SAC):
         trunk = [output[:n] for output in act.trunk]
         h = trunk[-1]
         for head, grad in ((self._mean_head, grad_mean), (self._log_std_head, grad_log_std)):
-            _accumulate(head.weight, grad.t() @ h)
-            _accumulate(head.bias, grad.sum(0))
+            head.weight.grad = grad.t() @ h
+            head.bias.grad = grad.sum(0)
         grad_h = grad_mean @ self._mean_head.weight + grad_log_std @ self._log_std_head.weight
         self._trunk.backward(trunk, grad_h, last_activated=True)
 
@@ -237,7 +276,6 @@ class FastSAC(SAC):
             assert isinstance(self.target_entropy, float)
             shifted = log_prob + self.target_entropy
             logged["ent_coef_loss"].append(-(self.log_ent_coef * shifted).mean())
-            self.ent_coef_optimizer.zero_grad()
             self.log_ent_coef.grad = -shifted.mean().reshape(1)
             self._step(self.ent_coef_optimizer, [self.log_ent_coef])
         else:
@@ -251,7 +289,6 @@ class FastSAC(SAC):
 
         # critics: L = 0.5 Σ_i mean (Q_i - y)²
         critic_input = torch.cat([data.observations.float(), data.actions], dim=1)
-        self.critic.optimizer.zero_grad()
         critic_loss = torch.zeros(())
         for critic in self._critics:
             outputs = critic.forward(critic_input)
@@ -261,26 +298,35 @@ class FastSAC(SAC):
         logged["critic_loss"].append(critic_loss)
         self._step(self.critic.optimizer, self._critic_parameters)
 
-        # actor: L = mean(α log π(a|s) - min_i Q_i(s, a)), through the updated critics
+        # actor: L = mean(α log π(a|s) - min_i Q_i(s, a)), through the updated critics; each
+        # sample's ∂L/∂a comes from its minimum critic alone, so each critic back-propagates
+        # only the samples it is the minimum of
         pi_input = torch.cat([data.observations.float(), action], dim=1)
         pi_outputs = [critic.forward(pi_input) for critic in self._critics]
         q_pi = torch.cat([outputs[-1] for outputs in pi_outputs], dim=1)
-        min_q, argmin = q_pi.min(dim=1, keepdim=True)
-        logged["actor_loss"].append((ent_coef * log_prob - min_q).mean())
-        grad_input = torch.zeros_like(pi_input)
+        min_q, argmin = q_pi.min(dim=1)
+        logged["actor_loss"].append((ent_coef * log_prob.squeeze(1) - min_q).mean())
+        actions = slice(data.observations.shape[1], None)
+        grad_action = torch.empty_like(action)
         for i, (critic, outputs) in enumerate(zip(self._critics, pi_outputs, strict=True)):
-            grad_q = -(argmin == i).float() / n
-            grad = critic.backward(outputs, grad_q, weights=False, input_grad=True)
+            rows = (argmin == i).nonzero().squeeze(1)
+            grad = critic.backward(
+                [output.index_select(0, rows) for output in outputs],
+                torch.full((len(rows), 1), -1 / n),
+                weights=False,
+                input_columns=actions,
+            )
             assert grad is not None
-            grad_input += grad
-        obs_dim = data.observations.shape[1]
-        self.actor.optimizer.zero_grad()
-        self._actor_backward(act, grad_input[:, obs_dim:], ent_coef / n)
+            grad_action.index_copy_(0, rows, grad)
+        self._actor_backward(act, grad_action, ent_coef / n)
         self._step(self.actor.optimizer, self._actor_parameters)
 
     def _step(self, optimizer: torch.optim.Optimizer, parameters: list[torch.Tensor]) -> None:
         """The optimizer's step on ``parameters``' gradients, averaged over the parallel agents
-        first when there are several."""
+        first when there are several (the entropy coefficient's optimizer is SB3's own Adam)."""
         if self.gradient_reducer is not None:
             self.gradient_reducer(parameters)
-        optimizer.step()
+        if isinstance(optimizer, FusedAdam):
+            optimizer.step_fused()
+        else:
+            optimizer.step()

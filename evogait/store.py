@@ -54,6 +54,20 @@ def results_root(root: str | Path | None = None) -> Path:
     return Path(os.environ.get(RESULTS_ENV_VAR, REPO_ROOT / "results"))
 
 
+@contextmanager
+def folder_lock(folder: Path) -> Iterator[None]:
+    """Held while this process computes into ``folder`` (created if missing), so that processes
+    wanting the same result take turns and the later ones find it made: an exclusive ``flock``
+    on the folder itself, released by the operating system when its holder dies."""
+    folder.mkdir(parents=True, exist_ok=True)
+    fd = os.open(folder, os.O_RDONLY)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)
+
+
 def atomic_write(path: Path, write: Callable[[Path], object]) -> None:
     """Write through a temporary file in the same folder, then rename over ``path``."""
     path.parent.mkdir(parents=True, exist_ok=True)

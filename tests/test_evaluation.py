@@ -4,6 +4,8 @@ walking notebooks against a store of smoke runs."""
 import json
 import math
 import re
+import time
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import pytest
@@ -279,6 +281,25 @@ def test_walking_records_are_kept_in_the_store_and_reused(smoke_store, monkeypat
         evaluation.walking_record(config, root, settings)
     with pytest.raises(ValueError, match="at least 1 episode"):
         evaluation.WalkingTestSettings(episodes=0)
+
+
+def test_two_callers_wanting_one_walking_test_at_once_run_it_once(smoke_store, monkeypatch):
+    """As two analysis notebooks rendered side by side may: the second waits for the first's
+    record instead of simulating it again."""
+    root, config = smoke_store
+    settings = evaluation.WalkingTestSettings(episodes=1, duration_s=0.3)
+    simulate, calls = evaluation.walking_test, []
+
+    def slow_walking_test(*args, **kwargs):
+        calls.append(args)
+        time.sleep(0.5)  # long enough for the other caller to arrive meanwhile
+        return simulate(*args, **kwargs)
+
+    monkeypatch.setattr(evaluation, "walking_test", slow_walking_test)
+    with ThreadPoolExecutor(2) as pool:
+        records = list(pool.map(lambda _: evaluation.walking_record(config, root, settings), "ab"))
+    assert len(calls) == 1
+    assert records[0] == records[1]
 
 
 def test_the_evaluate_command_writes_only_when_asked(smoke_store, capsys):

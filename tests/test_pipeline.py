@@ -35,13 +35,10 @@ def test_reproduce_trains_through_papermill_then_skips(tmp_path, capsys):
     assert folder.file(RunFolder.SUMMARY).stat().st_mtime_ns == stamp  # no training
 
 
-def test_the_analysis_lanes_hold_every_analysis_notebook_once_and_claims_last():
-    names = [name for lane in pipeline.ANALYSIS_LANES for name in lane]
-    assert sorted(names) == sorted(pipeline.ANALYSIS_NOTEBOOKS)
-    assert pipeline.ANALYSIS_LANES[-1] == ("13_parallel_training.ipynb", "99_claims.ipynb")
-    order = pipeline.ANALYSIS_NOTEBOOKS
-    for lane in pipeline.ANALYSIS_LANES:  # a lane keeps the fingerprint order
-        assert list(lane) == sorted(lane, key=order.index)
+def test_the_notebooks_rendered_alone_come_last_and_claims_last_of_all():
+    alone = pipeline.RENDERED_ALONE
+    assert pipeline.ANALYSIS_NOTEBOOKS[-len(alone) :] == alone
+    assert alone[-1] == "99_claims.ipynb"
 
 
 def test_two_concurrent_reproduce_calls_never_train_a_run_twice(tmp_path):

@@ -10,7 +10,7 @@ from gymnasium import spaces
 from stable_baselines3 import SAC
 from stable_baselines3.common.vec_env import DummyVecEnv
 
-from evogait.sac import FastSAC
+from evogait.sac import FastSAC, FusedAdam
 
 UPDATES = 200
 TOLERANCE = dict(rtol=1e-4, atol=5e-5)
@@ -120,3 +120,26 @@ def test_the_target_critic_follows_the_critic_by_polyak_averaging():
     for name, value in fast.critic_target.state_dict().items():
         expected = (1 - fast.tau) * before[name] + fast.tau * fast.critic.state_dict()[name]
         torch.testing.assert_close(value, expected, rtol=0, atol=1e-7)
+
+
+def test_the_direct_fused_adam_step_is_adams_step():
+    """``step_fused`` gives ``step()``'s parameters bit for bit, also after a state is loaded."""
+    torch.manual_seed(0)
+    start = [torch.randn(8, 5), torch.randn(5)]
+    params = {how: [torch.nn.Parameter(p.clone()) for p in start] for how in ("step", "fused")}
+    optimizers = {how: FusedAdam(ps, lr=1e-2) for how, ps in params.items()}
+    for k in range(6):
+        grads = [torch.randn_like(p) for p in start]
+        for how, optimizer in optimizers.items():
+            for p, g in zip(params[how], grads, strict=True):
+                p.grad = g.clone()
+            optimizer.step() if how == "step" else optimizer.step_fused()
+        if k == 2:
+            saved = copy.deepcopy(optimizers["step"].state_dict())
+            for optimizer in optimizers.values():
+                optimizer.load_state_dict(copy.deepcopy(saved))
+    for fused, stepped in zip(params["fused"], params["step"], strict=True):
+        assert torch.equal(fused, stepped)
+    states = [optimizer.state_dict()["state"] for optimizer in optimizers.values()]
+    for fused, stepped in zip(states[1].values(), states[0].values(), strict=True):
+        assert all(torch.equal(fused[key], stepped[key]) for key in ("step", "exp_avg_sq"))
