@@ -31,9 +31,11 @@ from __future__ import annotations
 import datetime
 import hashlib
 import os
+import select
 import shutil
 import socket
 import tempfile
+import time
 from contextlib import nullcontext
 from dataclasses import asdict
 from pathlib import Path
@@ -49,6 +51,9 @@ from .experiments import RunConfig, make_run_config
 from .store import RunFolder, read_json, results_root, write_json
 from .training import Trainer, train
 
+BARRIER_SPIN_S = 200e-6
+"""How long an agent polls the barrier before it sleeps on it, when every agent has a core of
+its own (waking a sleeping agent costs more than the wait itself, on a virtual machine most)."""
 TEAM_TIMEOUT_S = 6 * 3600
 """How long an agent waits for the others at a synchronisation point before it gives up (the
 reference update of a ``paper`` run keeps the others waiting for minutes)."""
@@ -75,6 +80,7 @@ class SharedGradients:
         self.tokens = [0] * size
         self.inbox = os.open(folder / f"barrier-{rank}", os.O_RDWR)
         self.outboxes: list[int] = []
+        self.spin_s = BARRIER_SPIN_S if size <= len(os.sched_getaffinity(0)) else 0.0
 
     def connect(self) -> None:
         """Open the other agents' FIFOs (once every agent has opened its own)."""
@@ -112,7 +118,11 @@ class SharedGradients:
         for fd in self.outboxes:
             os.write(fd, bytes([self.rank]))
         others = [k for k in range(self.size) if k != self.rank]
+        spin_until = time.perf_counter() + self.spin_s
         while any(self.tokens[k] < self.passed for k in others):
+            polling = time.perf_counter() < spin_until
+            if polling and not select.select([self.inbox], [], [], 0)[0]:
+                continue
             for sender in os.read(self.inbox, 4096):
                 self.tokens[sender] += 1
 

@@ -320,10 +320,10 @@ def reproduce(
             rendered_from[name] = fingerprints[name]
             write_json(record, rendered_from)
 
-    side_by_side = [name for name in ANALYSIS_NOTEBOOKS if name not in RENDERED_ALONE]
+    alone = [name for name in ANALYSIS_NOTEBOOKS if name in RENDERED_ALONE]
     with ThreadPoolExecutor(workers) as pool:
-        list(pool.map(render, side_by_side))
-    for name in RENDERED_ALONE:
+        list(pool.map(render, [name for name in ANALYSIS_NOTEBOOKS if name not in alone]))
+    for name in alone:
         render(name)
     print(f"done in {time.perf_counter() - started:.0f} s; results in {root}", flush=True)
 
