@@ -30,7 +30,7 @@ from .store import (
     CorruptRunError,
     RunFolder,
     atomic_write,
-    folder_lock,
+    made_once,
     read_arrays,
     read_json,
     results_root,
@@ -358,15 +358,13 @@ def walking_record(
         valid = isinstance(record, dict) and record.get("policy_sha256") == digest
         return record if valid else None
 
-    if (record := recorded()) is not None or not compute:
-        return record
-    with folder_lock(folder):  # another process may be running the same test
-        if (record := recorded()) is not None:
-            return record
+    def make() -> dict[str, Any]:
         record = walking_test(config, root, settings.episodes, settings.duration_s, settings.pushes)
         record["policy_sha256"] = digest
         write_json(path, _jsonable(record))
-    return record
+        return record
+
+    return made_once(folder, recorded, make) if compute else recorded()
 
 
 def walking_trace(
@@ -387,15 +385,13 @@ def walking_trace(
         valid = trace is not None and str(trace.get("policy_sha256")) == str(digest)
         return trace if valid else None
 
-    if (trace := recorded()) is not None:
-        return trace
-    with folder_lock(folder):  # another process may be simulating the same trace
-        if (trace := recorded()) is not None:
-            return trace
+    def make() -> dict[str, np.ndarray]:
         trace = evaluate_run(config, root, pushes=pushes, duration_s=duration_s)
         trace["policy_sha256"] = digest
         write_arrays(path, trace)
-    return trace
+        return trace
+
+    return made_once(folder, recorded, make)
 
 
 FEATURE_COUNTS = {

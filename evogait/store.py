@@ -25,13 +25,14 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from importlib import metadata
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 import pandas as pd
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 RESULTS_ENV_VAR = "EVOGAIT_RESULTS"
+T = TypeVar("T")
 
 
 class CorruptRunError(RuntimeError):
@@ -54,16 +55,19 @@ def results_root(root: str | Path | None = None) -> Path:
     return Path(os.environ.get(RESULTS_ENV_VAR, REPO_ROOT / "results"))
 
 
-@contextmanager
-def folder_lock(folder: Path) -> Iterator[None]:
-    """Held while this process computes into ``folder`` (created if missing), so that processes
-    wanting the same result take turns and the later ones find it made: an exclusive ``flock``
-    on the folder itself, released by the operating system when its holder dies."""
+def made_once(folder: Path, recorded: Callable[[], T | None], make: Callable[[], T]) -> T:
+    """What ``recorded()`` finds in ``folder``, else what ``make()`` makes (and writes there),
+    so that processes wanting the same result at once make it once: ``make`` runs under an
+    exclusive ``flock`` on the folder itself (created if missing; the operating system releases
+    it when its holder dies), and ``recorded`` is asked again once the lock is held."""
+    if (found := recorded()) is not None:
+        return found
     folder.mkdir(parents=True, exist_ok=True)
     fd = os.open(folder, os.O_RDONLY)
     try:
         fcntl.flock(fd, fcntl.LOCK_EX)
-        yield
+        found = recorded()
+        return found if found is not None else make()
     finally:
         os.close(fd)
 
