@@ -314,8 +314,10 @@ def measure_parallel(
     """§4.7 on this machine: group 2 on ``terrain`` trained to the profile's steps by one process
     and by each count of ``agents``, one after another, into ``parallel_store`` (a run already
     complete there is read, not retrained). Per count: wall time, steps/s, final reward, the
-    time in reference updates, the CPU, and Amdahl's law from the single run's serial fraction
-    (its reference updates) at that count and at the paper's 10 agents (a projection).
+    time in reference updates, the CPU, Amdahl's law from the single run's serial fraction
+    (its reference updates) at that count and at the paper's 10 agents (a projection), and the
+    efficiency of the rest (the training outside the reference updates: its single-process time
+    over N times its time with N agents), which Amdahl's law takes to be 1.
 
     Records the claims' input, ``tables/parallel_<profile>.json``: the most agents that this
     machine's cores run side by side against one process."""
@@ -348,6 +350,11 @@ def measure_parallel(
     serial = single["reference_update_s"] / single["wall_time_s"]
     table["speed_up"] = single["wall_time_s"] / table["wall_time_s"]
     table["amdahl_speed_up"] = 1 / (serial + (1 - serial) / table.index)
+    # Amdahl's law assumes the rest scales perfectly: how well it did, 1 being N times as fast
+    rest = table["wall_time_s"] - table["reference_update_s"]
+    table["rest_efficiency"] = (single["wall_time_s"] - single["reference_update_s"]) / (
+        table.index * rest
+    )
     side_by_side = [n for n in table.index if 1 < n <= (os.cpu_count() or 1)]
     measured = {
         "single_s": float(single["wall_time_s"]),
