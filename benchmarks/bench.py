@@ -19,7 +19,9 @@ hyperparameters on a null environment of the same dimensions.
 
 Parallel agents (§4.7): the same group-2 run trained by one process and by two agents on Ray
 (``--agents 2``), to the same number of steps with one reference update, in training steps/s of
-the run's own clock (the agents' start-up on Ray is printed apart).
+the run's own clock (the agents' start-up on Ray is printed apart); and, as the bound that
+this machine sets, as many single processes of the same run side by side, which share the
+cores and the memory system as the agents do but never wait for one another.
 """
 
 from __future__ import annotations
@@ -331,6 +333,15 @@ def register_parallel_profile() -> None:
     register_bench_profile("bench-parallel", PARALLEL_STEPS)
 
 
+def _single_process_wall_time() -> float:
+    """One process's run of the parallel bench (in a Ray task): its training wall time."""
+    from evogait.training import train
+
+    config = make_run_config(2, "flat", 0, "bench-parallel")
+    with tempfile.TemporaryDirectory() as root:
+        return train(config, root, progress=False).summary()["wall_time_s"]
+
+
 def bench_parallel() -> None:
     import ray
 
@@ -347,9 +358,13 @@ def bench_parallel() -> None:
         runtime_env={"worker_process_setup_hook": register_parallel_profile},
     )
     rates: dict[int, list[float]] = {1: [], agents: []}
+    independent: list[float] = []
     overhead: list[float] = []
+    single_task = ray.remote(num_cpus=1)(_single_process_wall_time)
     try:
         for _ in range(PARALLEL_ROUNDS):
+            walls = ray.get([single_task.remote() for _ in range(agents)])
+            independent.append(agents * PARALLEL_STEPS / max(walls))
             for n in rates:
                 config = make_run_config(2, "flat", 0, "bench-parallel", agents=n)
                 with tempfile.TemporaryDirectory() as root:
@@ -362,14 +377,24 @@ def bench_parallel() -> None:
     finally:
         ray.shutdown()
     median = {n: statistics.median(r) for n, r in rates.items()}
+    ceiling = statistics.median(independent)
     print(
         f"parallel agents (§4.7): {PARALLEL_STEPS} steps of group 2 on flat, one reference update "
         f"on agent 0; {PARALLEL_ROUNDS} alternating rounds, medians"
     )
     print(f"  one process             : {median[1]:8.1f} training steps/s")
     print(f"  {agents} agents on Ray         : {median[agents]:8.1f} training steps/s")
+    print(
+        f"  {agents} single runs at once   : {ceiling:8.1f} training steps/s (no waiting for "
+        f"one another: this machine's bound for {agents} agents)"
+    )
     print(f"  agents' start-up on Ray : {statistics.median(overhead):8.1f} s per run, apart")
     print(f"  speed-up                : {median[agents] / median[1]:8.2f}  (target >= 1.5)")
+    print(
+        f"  bound / one process     : {ceiling / median[1]:8.2f}; agents / bound "
+        f"{median[agents] / ceiling:.2f} (the cost of the serial reference update and of "
+        "waiting at every gradient step)"
+    )
 
 
 BENCHES = {
