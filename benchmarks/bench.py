@@ -333,19 +333,20 @@ def register_parallel_profile() -> None:
     register_bench_profile("bench-parallel", PARALLEL_STEPS)
 
 
-def _single_process_wall_time() -> float:
-    """One process's run of the parallel bench (in a Ray task): its training wall time."""
+def _parallel_bench_run(agents: int) -> tuple[float, float]:
+    """One run of the parallel bench with ``agents`` agents, in a fresh store: the run's own
+    wall time and that of the whole call (which includes the agents' start-up on Ray)."""
     from evogait.training import train
 
-    config = make_run_config(2, "flat", 0, "bench-parallel")
+    config = make_run_config(2, "flat", 0, "bench-parallel", agents=agents)
     with tempfile.TemporaryDirectory() as root:
-        return train(config, root, progress=False).summary()["wall_time_s"]
+        start = time.perf_counter()
+        summary = train(config, root, progress=False).summary()
+        return summary["wall_time_s"], time.perf_counter() - start
 
 
 def bench_parallel() -> None:
     import ray
-
-    from evogait.training import train
 
     register_parallel_profile()
     agents = 2
@@ -360,20 +361,16 @@ def bench_parallel() -> None:
     rates: dict[int, list[float]] = {1: [], agents: []}
     independent: list[float] = []
     overhead: list[float] = []
-    single_task = ray.remote(num_cpus=1)(_single_process_wall_time)
+    single_task = ray.remote(num_cpus=1)(_parallel_bench_run)
     try:
         for _ in range(PARALLEL_ROUNDS):
-            walls = ray.get([single_task.remote() for _ in range(agents)])
+            walls = [wall for wall, _ in ray.get([single_task.remote(1) for _ in range(agents)])]
             independent.append(agents * PARALLEL_STEPS / max(walls))
             for n in rates:
-                config = make_run_config(2, "flat", 0, "bench-parallel", agents=n)
-                with tempfile.TemporaryDirectory() as root:
-                    start = time.perf_counter()
-                    summary = train(config, root, progress=False).summary()
-                    elapsed = time.perf_counter() - start
-                rates[n].append(PARALLEL_STEPS / summary["wall_time_s"])
+                wall, elapsed = _parallel_bench_run(n)
+                rates[n].append(PARALLEL_STEPS / wall)
                 if n > 1:
-                    overhead.append(elapsed - summary["wall_time_s"])
+                    overhead.append(elapsed - wall)
     finally:
         ray.shutdown()
     median = {n: statistics.median(r) for n, r in rates.items()}

@@ -352,9 +352,7 @@ def measure_parallel(
     table["amdahl_speed_up"] = 1 / (serial + (1 - serial) / table.index)
     # Amdahl's law assumes the rest scales perfectly: how well it did, 1 being N times as fast
     rest = table["wall_time_s"] - table["reference_update_s"]
-    table["rest_efficiency"] = (single["wall_time_s"] - single["reference_update_s"]) / (
-        table.index * rest
-    )
+    table["rest_efficiency"] = rest.loc[1] / (table.index * rest)
     side_by_side = [n for n in table.index if 1 < n <= (os.cpu_count() or 1)]
     measured = {
         "single_s": float(single["wall_time_s"]),
