@@ -377,7 +377,7 @@ def bench_parallel() -> None:
     ceiling = statistics.median(independent)
     print(
         f"parallel agents (§4.7): {PARALLEL_STEPS} steps of group 2 on flat, one reference update "
-        f"on agent 0; {PARALLEL_ROUNDS} alternating rounds, medians"
+        f"(the agents share its fitness episodes); {PARALLEL_ROUNDS} alternating rounds, medians"
     )
     print(f"  one process             : {median[1]:8.1f} training steps/s")
     print(f"  {agents} agents on Ray         : {median[agents]:8.1f} training steps/s")
@@ -389,8 +389,8 @@ def bench_parallel() -> None:
     print(f"  speed-up                : {median[agents] / median[1]:8.2f}  (target >= 1.5)")
     print(
         f"  bound / one process     : {ceiling / median[1]:8.2f}; agents / bound "
-        f"{median[agents] / ceiling:.2f} (the cost of the serial reference update and of "
-        "waiting at every gradient step)"
+        f"{median[agents] / ceiling:.2f} (the cost of waiting at every gradient step and at "
+        "every list of fitness episodes)"
     )
 
 

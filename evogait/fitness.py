@@ -8,6 +8,9 @@ an episode depends only on the actor, the candidate and its start seed, so both 
 same fitness and the same transitions, returned in candidate order for the replay buffer.
 The paper's rule samples every action from the trainer's random stream and is evaluated in the
 trainer's process only.
+
+``SharedFitness`` shares a reference update's episodes out among the agents of a parallel run
+(§4.7), each evaluating those that go to its own replay buffer (paired rule only, likewise).
 """
 
 from __future__ import annotations
@@ -18,7 +21,7 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import torch
@@ -28,6 +31,9 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 from .env import QuadrupedEnv
 from .experiments import RunConfig
 from .reference import ReferenceGenerator
+
+if TYPE_CHECKING:
+    from .training import Team
 
 Policy = Callable[[np.ndarray], np.ndarray]
 """Observation to action, for one environment."""
@@ -117,11 +123,18 @@ class FitnessEvaluator:
             )
 
     @staticmethod
+    def parallelisable(config: RunConfig) -> bool:
+        """Whether the run's fitness episodes can be evaluated anywhere with the same result:
+        under the ``paired`` rule an episode depends only on the actor, the candidate and its
+        start seed."""
+        return config.update is not None and config.update.selection == "paired"
+
+    @staticmethod
     def check_workers(config: RunConfig, workers: int) -> None:
         """Refuse a number of workers that cannot give the serial result."""
         if workers < 1:
             raise ValueError(f"fitness workers must be at least 1, got {workers}")
-        if workers > 1 and (config.update is None or config.update.selection != "paired"):
+        if workers > 1 and not FitnessEvaluator.parallelisable(config):
             raise ValueError(
                 "parallel fitness episodes need the 'paired' selection rule (and a group that "
                 "updates its reference): the 'paper' rule draws every candidate's actions from "
@@ -149,6 +162,58 @@ class FitnessEvaluator:
         if self._scratch is not None:
             self._scratch.cleanup()
             self._scratch = None
+
+
+class SharedFitness:
+    """A reference update's fitness episodes shared out among the agents of a parallel run
+    (§4.7), so that the agents that wait for the lead's optimizer simulate its candidates.
+
+    The lead's optimizer (``ReferenceUpdater``) asks for a list of candidates, which every agent
+    receives; episode i of the update is evaluated by agent i mod N, the agent whose replay
+    buffer it goes to (the lead alone deals them out the same way), and reaches the lead for
+    its fitness. The others ``serve`` until the lead ``finish``-es the update; every agent then
+    ``take``-s the episodes it evaluated, in order, for its buffer. With the ``paired`` rule
+    every agent computes what the lead would (the same actor, bit for bit, on every agent)."""
+
+    def __init__(self, team: Team, local: FitnessEvaluator):
+        self.team, self.local = team, local
+        self.dealt = 0
+        """Episodes of the current update so far (every agent's)."""
+        self.own: list[FitnessEpisode] = []
+        """This agent's episodes of the current update, in order."""
+
+    def evaluate(self, model, candidates: Sequence[Candidate], policy: Policy) -> list:
+        """On the lead: every candidate's ``FitnessEpisode``, in order (``FitnessEvaluator``'s
+        interface)."""
+        self.team.broadcast(list(candidates))
+        return self._share(model, list(candidates), policy)
+
+    def serve(self, model, policy: Policy) -> None:
+        """On the other agents: evaluate their share of every list the lead sends, until it
+        finishes the update."""
+        while (candidates := self.team.broadcast(None)) is not None:
+            self._share(model, candidates, policy)
+
+    def finish(self) -> None:
+        """On the lead, after the update: release the serving agents."""
+        self.team.broadcast(None)
+
+    def take(self) -> list[FitnessEpisode]:
+        """This agent's episodes of the update just finished, in order; the next starts anew."""
+        own, self.own, self.dealt = self.own, [], 0
+        return own
+
+    def _share(self, model, candidates: list[Candidate], policy: Policy) -> list:
+        n, first = self.team.size, self.dealt
+        self.dealt += len(candidates)
+        mine = candidates[(self.team.rank - first) % n :: n]
+        episodes = self.local.evaluate(model, mine, policy)
+        self.own += episodes
+        shares = self.team.gather(episodes)
+        if shares is None:  # not the lead
+            return []
+        # position i of the list is agent (first + i) mod N's (i // N)-th
+        return [shares[(first + i) % n][i // n] for i in range(len(candidates))]
 
 
 # -- worker processes ---------------------------------------------------------------------------

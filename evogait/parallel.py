@@ -19,9 +19,11 @@ What the paper leaves open, as chosen here (``docs/interpretations.md``):
 - the run's steps count across agents: N agents each take 1/N of the schedule's steps (so also
   1/N of its random-action steps and of its gradient steps, each on N batches), and the
   reference updates and checkpoints fall at the same steps of the run as in a single process;
-- the reference optimizer (Algorithms 1-2) runs on agent 0 while the others wait, as Fig. 10's
-  main thread does, and its fitness episodes go to the agents' buffers in turn, so that their
-  share of all the experience is the single process's.
+- the reference optimizer (Algorithms 1-2) runs on agent 0, as on Fig. 10's main thread; its
+  fitness episodes go to the agents' buffers in turn, so that their share of all the
+  experience is the single process's, and under the paired rule each agent evaluates the
+  episodes that go to its own buffer meanwhile (``fitness.SharedFitness``: the same episodes
+  as agent 0 alone would compute; under the paper's rule agent 0 does, the others waiting).
 
 With one agent this computes exactly what the single-process trainer does (tested).
 """
@@ -233,7 +235,7 @@ class Agent:
             port = s.getsockname()[1]
         return f"{ray.util.get_node_ip_address()}:{port}"
 
-    def train(self, address: str, fitness_workers: int) -> dict[str, Any]:
+    def train(self, address: str, fitness_workers: int, share_fitness: bool) -> dict[str, Any]:
         """Join the group at ``address`` and train the run to its end (from its checkpoint)."""
         import ray
 
@@ -244,7 +246,7 @@ class Agent:
             team = GlooTeam(address, self.rank, self.config.agents, node, name)
             try:
                 self.trainer = Trainer(
-                    self.config, self.folder, self.progress, fitness_workers, team
+                    self.config, self.folder, self.progress, fitness_workers, team, share_fitness
                 )
                 return self.trainer.resume_and_run()
             finally:
@@ -253,11 +255,20 @@ class Agent:
                 team.close()
 
 
-def train_agents(config: RunConfig, folder: RunFolder, progress: bool, fitness_workers: int):
+def train_agents(
+    config: RunConfig,
+    folder: RunFolder,
+    progress: bool,
+    fitness_workers: int,
+    share_fitness: bool = True,
+):
     """Train ``config`` (``config.agents`` agents) into ``folder``: on the Ray cluster at
     ``$RAY_ADDRESS`` when set (a store path that every node shares), else on a Ray started for
-    the call with one CPU per agent (more agents than cores are time-sliced). Returns the run's
-    summary; the first agent to fail stops the others and its error is raised."""
+    the call with one CPU per agent (more agents than cores are time-sliced). The agents share
+    the reference updates' fitness episodes where the selection rule allows
+    (``fitness.SharedFitness``; ``share_fitness=False``: the lead evaluates them alone, the
+    same results more slowly). Returns the run's summary; the first agent to fail stops the
+    others and its error is raised."""
     import ray
 
     started_here = not ray.is_initialized()
@@ -276,7 +287,7 @@ def train_agents(config: RunConfig, folder: RunFolder, progress: bool, fitness_w
     agents = [actor.remote(data, root, rank, progress) for rank in range(config.agents)]
     try:
         address = ray.get(agents[0].rendezvous.remote())
-        runs = [a.train.remote(address, fitness_workers) for a in agents]
+        runs = [a.train.remote(address, fitness_workers, share_fitness) for a in agents]
         pending = runs
         while pending:  # in the order they end, so that the first failure is raised at once
             (ready,), pending = ray.wait(pending, num_returns=1)
@@ -303,6 +314,19 @@ def parallel_store(profile: str, root=None) -> Path:
     return results_root(root) / "parallel" / profile
 
 
+def amdahl_speed_up(serial_fraction: float, agents):
+    """Amdahl's law: the speed-up of ``agents`` over one when ``serial_fraction`` of one
+    process's time does not parallelise."""
+    return 1 / (serial_fraction + (1 - serial_fraction) / agents)
+
+
+def measured_serial_fraction(speed_up: float, agents: int) -> float:
+    """The serial fraction that a measured ``speed_up`` of ``agents`` implies by Amdahl's law
+    (Karp and Flatt's experimentally determined serial fraction): everything that did not
+    scale, whether serial by design, waiting or contention."""
+    return (1 / speed_up - 1 / agents) / (1 - 1 / agents)
+
+
 def measure_parallel(
     profile: str,
     terrain: str = "flat",
@@ -313,11 +337,12 @@ def measure_parallel(
 ) -> pd.DataFrame:
     """§4.7 on this machine: group 2 on ``terrain`` trained to the profile's steps by one process
     and by each count of ``agents``, one after another, into ``parallel_store`` (a run already
-    complete there is read, not retrained). Per count: wall time, steps/s, final reward, the
-    time in reference updates, the CPU, Amdahl's law from the single run's serial fraction
-    (its reference updates) at that count and at the paper's 10 agents (a projection), and the
-    efficiency of the rest (the training outside the reference updates: its single-process time
-    over N times its time with N agents), which Amdahl's law takes to be 1.
+    complete there is read, not retrained). Per count: wall time, steps/s, speed-up, final
+    reward, the time in reference updates and its speed-up (the agents share their fitness
+    episodes), the efficiency of the training outside them (its single-process time over N
+    times its time with N agents) and the CPU. The serial fraction is the one that the speed-up
+    of the most agents run side by side implies (``measured_serial_fraction``); Amdahl's law
+    from it gives each count's speed-up and the paper's 10 agents' (a projection).
 
     Records the claims' input, ``tables/parallel_<profile>.json``: the most agents that this
     machine's cores run side by side against one process."""
@@ -347,26 +372,29 @@ def measure_parallel(
         )
     table = pd.DataFrame(rows).set_index("agents")
     single = table.loc[1]
-    serial = single["reference_update_s"] / single["wall_time_s"]
     table["speed_up"] = single["wall_time_s"] / table["wall_time_s"]
-    table["amdahl_speed_up"] = 1 / (serial + (1 - serial) / table.index)
-    # Amdahl's law assumes the rest scales perfectly: how well it did, 1 being N times as fast
+    table["reference_update_speed_up"] = single["reference_update_s"] / table["reference_update_s"]
     rest = table["wall_time_s"] - table["reference_update_s"]
     table["rest_efficiency"] = rest.loc[1] / (table.index * rest)
-    side_by_side = [n for n in table.index if 1 < n <= (os.cpu_count() or 1)]
-    measured = {
+    measured: dict[str, Any] = {
         "single_s": float(single["wall_time_s"]),
         "seeds": 1,
-        "serial_fraction": float(serial),
-        "projected_speed_up": {
-            str(paper.PARALLEL_AGENTS): 1 / (serial + (1 - serial) / paper.PARALLEL_AGENTS)
-        },
         "same_cpu": len(cpus) == 1,
         "cores": os.cpu_count(),
     }
+    side_by_side = [n for n in table.index if 1 < n <= (os.cpu_count() or 1)]
     if side_by_side:
         n = max(side_by_side)
-        measured |= {"agents": n, "parallel_s": float(table.loc[n, "wall_time_s"])}
+        serial = measured_serial_fraction(float(table.loc[n, "speed_up"]), n)
+        table["amdahl_speed_up"] = amdahl_speed_up(serial, table.index)
+        measured |= {
+            "agents": n,
+            "parallel_s": float(table.loc[n, "wall_time_s"]),
+            "serial_fraction": serial,
+            "projected_speed_up": {
+                str(paper.PARALLEL_AGENTS): amdahl_speed_up(serial, paper.PARALLEL_AGENTS)
+            },
+        }
     path = parallel_table_path(profile, root)
     recorded = read_json(path) if path.exists() else {}
     write_json(path, {**recorded, terrain: measured})

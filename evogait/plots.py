@@ -471,11 +471,13 @@ def plot_parallel_speed_up(
     table: pd.DataFrame, serial_fraction: float, paper_speed_ups: dict[str, float], ax=None
 ) -> Axes:
     """§4.7: the measured speed-up over one process at each agent count (``table`` indexed by
-    agents, column ``speed_up``), Amdahl's law from the single run's serial fraction out to the
+    agents, column ``speed_up``), Amdahl's law from the measured serial fraction out to the
     paper's 10 agents (dashed: a projection), and the paper's speed-ups at 10 agents."""
+    from .parallel import amdahl_speed_up
+
     ax = _axes(ax)
     agents = np.arange(1, paper.PARALLEL_AGENTS + 1)
-    amdahl = 1 / (serial_fraction + (1 - serial_fraction) / agents)
+    amdahl = amdahl_speed_up(serial_fraction, agents)
     ax.plot(agents, amdahl, "--", color="0.5", label=f"Amdahl, serial {serial_fraction:.2f}")
     ax.plot(table.index, table["speed_up"], "o-", label="measured here")
     for (terrain, value), marker in zip(paper_speed_ups.items(), "s^", strict=False):

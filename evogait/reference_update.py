@@ -15,14 +15,19 @@ from typing import Any
 import numpy as np
 
 from .experiments import RunConfig
-from .fitness import FitnessEpisode, FitnessEvaluator, Policy
+from .fitness import FitnessEpisode, FitnessEvaluator, Policy, SharedFitness
 from .reference import ReferenceGenerator
 
 
 class ReferenceUpdater:
     """The reference of a run and everything that changes it (Algorithms 1-2)."""
 
-    def __init__(self, config: RunConfig, reference: ReferenceGenerator, fitness: FitnessEvaluator):
+    def __init__(
+        self,
+        config: RunConfig,
+        reference: ReferenceGenerator,
+        fitness: FitnessEvaluator | SharedFitness,
+    ):
         self.config = config
         self.reference = reference
         self.fitness = fitness

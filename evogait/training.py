@@ -14,8 +14,9 @@ episodes are cut at these boundaries in every run, interrupted or not, so a resu
 exactly what an uninterrupted one does.
 
 A ``Trainer`` is one agent of a team (``Solo`` here; ``parallel.GlooTeam`` for §4.7's parallel
-agents, each a ``Trainer`` of its own process). Agent 0 leads: it runs the reference updates,
-shares their fitness episodes out among the agents' buffers, and writes the run folder.
+agents, each a ``Trainer`` of its own process). Agent 0 leads: it runs the reference optimizer,
+whose fitness episodes the agents evaluate in shares (or the lead alone) and keep in their
+buffers in turn, and it writes the run folder.
 """
 
 from __future__ import annotations
@@ -43,7 +44,7 @@ from tqdm import tqdm
 from . import checkpoint
 from .env import EnvConfig, QuadrupedEnv
 from .experiments import RunConfig
-from .fitness import FitnessEpisode, FitnessEvaluator
+from .fitness import FitnessEpisode, FitnessEvaluator, SharedFitness
 from .reference import ReferenceGenerator
 from .reference_update import ReferenceUpdater
 from .rewards import RewardWeights
@@ -255,6 +256,7 @@ class Trainer:
         progress: bool = True,
         fitness_workers=1,
         team: Team | None = None,
+        share_fitness: bool = True,
     ):
         self.config = config
         self.folder = folder
@@ -293,7 +295,13 @@ class Trainer:
         # last: its worker processes must not outlive a constructor that failed before it
         workers = fitness_workers if self.lead else 1
         self.fitness = FitnessEvaluator(config, self.ec_env, reference, workers)
-        self.updater = ReferenceUpdater(config, reference, self.fitness)
+        self.shared_fitness = (
+            SharedFitness(self.team, self.fitness)
+            if share_fitness and self.team.size > 1 and FitnessEvaluator.parallelisable(config)
+            else None
+        )
+        """The agents' shares of the lead's fitness episodes; None: the lead evaluates them."""
+        self.updater = ReferenceUpdater(config, reference, self.shared_fitness or self.fitness)
 
     @property
     def reference(self) -> ReferenceGenerator:
@@ -342,6 +350,7 @@ class Trainer:
             )
             if self.team.size > 1:
                 session["agents"] = self.team.size
+                session["shared_fitness"] = self.shared_fitness is not None
             self.folder.record_session(**session)
         return self.run()
 
@@ -399,17 +408,28 @@ class Trainer:
 
     # -- Algorithm 1 and 2 --------------------------------------------------------------------
     def update_reference(self, step: int) -> None:
-        """Algorithm 1 with the policy frozen (``ReferenceUpdater.update``), on the lead agent
-        while the others wait. Its fitness episodes go to the agents' replay buffers in turn
-        (all to the one agent's buffer), and every agent trains on the reference it leaves."""
+        """Algorithm 1 with the policy frozen (``ReferenceUpdater.update``), its optimizer on the
+        lead agent. The other agents meanwhile evaluate their shares of its fitness episodes
+        (``SharedFitness``), or wait where those cannot be shared. The episodes go to the
+        agents' replay buffers in turn (all to the one agent's buffer), and every agent trains
+        on the reference the update leaves."""
         episodes: list[FitnessEpisode] = []
+        shared = self.shared_fitness
         if self.lead:
             started = time.perf_counter()
             self.updater.update(step, self.model, episodes.append)
+            if shared is not None:
+                shared.finish()
             if self.reference_update_s is not None:
                 self.reference_update_s += time.perf_counter() - started
+        elif shared is not None:
+            shared.serve(self.model, self.updater.fitness_policy(self.model))
         n = self.team.size
-        for episode in self.team.scatter([episodes[k::n] for k in range(n)]):
+        if shared is not None:
+            own = shared.take()  # the episodes each agent evaluated are its share
+        else:
+            own = self.team.scatter([episodes[k::n] for k in range(n)])
+        for episode in own:
             episode.add_to(self.replay_buffer)
         self._share_update_state()
         self.training_env.set_reference(self.reference)

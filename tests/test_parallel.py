@@ -52,6 +52,20 @@ def test_two_agents_share_the_runs_steps_and_its_updates(tmp_path):
     assert list(list_runs(tmp_path)["agents"]) == [2]
 
 
+def test_agents_sharing_the_fitness_episodes_compute_what_the_lead_alone_does(tmp_path):
+    config = make_run_config(2, "flat", 0, "smoke", agents=2)
+    assert config.update is not None and config.update.selection == "paired"
+    runs = []
+    for share in (True, False):
+        folder = RunFolder(tmp_path / f"share-{share}", config.run_id)
+        folder.create(config.to_dict(), config.profile, config.seed)
+        train_agents(config, folder, progress=False, fitness_workers=1, share_fitness=share)
+        assert folder.provenance()["sessions"][-1]["shared_fitness"] is share
+        runs.append(folder)
+    _same_run(*runs)
+    assert runs[0].summary()["replay_buffer_size"] == runs[1].summary()["replay_buffer_size"]
+
+
 def test_uneven_agents_are_refused_with_the_valid_counts():
     with pytest.raises(ValueError, match=r"learning_starts not a multiple of 4.*\[1, 2, 5"):
         make_run_config(2, "flat", 0, "smoke", agents=4)
