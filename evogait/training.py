@@ -392,9 +392,10 @@ class Trainer:
     def on_training_step(self) -> None:
         if self._bar is None:
             return
-        self._bar.update(self.team.size)
-        if self._bar.n % (100 * self.team.size) == 0:
-            nxt = [s for s in self._update_steps if s > self._bar.n]
+        n = self.team.size
+        self._bar.update(n)
+        if self._bar.n % (100 * n) == 0:
+            nxt = [s * n for s in self._update_steps if s * n > self._bar.n]  # in run steps
             self._bar.set_postfix(
                 last_return=None if self.last_return is None else round(self.last_return, 1),
                 next_update=nxt[0] if nxt else "-",
