@@ -185,8 +185,9 @@ class SharedFitness:
     def evaluate(self, model, candidates: Sequence[Candidate], policy: Policy) -> list:
         """On the lead: every candidate's ``FitnessEpisode``, in order (``FitnessEvaluator``'s
         interface)."""
-        self.team.broadcast(list(candidates))
-        return self._share(model, list(candidates), policy)
+        candidates = list(candidates)
+        self.team.broadcast(candidates)
+        return self._share(model, candidates, policy)
 
     def serve(self, model, policy: Policy) -> None:
         """On the other agents: evaluate their share of every list the lead sends, until it

@@ -418,7 +418,9 @@ class Trainer:
         shared = self.shared_fitness
         if self.lead:
             started = time.perf_counter()
-            self.updater.update(step, self.model, episodes.append)
+            # shared, every agent already keeps the episodes it evaluated (SharedFitness.take)
+            keep = episodes.append if shared is None else (lambda episode: None)
+            self.updater.update(step, self.model, keep)
             if shared is not None:
                 shared.finish()
             if self.reference_update_s is not None:
