@@ -39,6 +39,15 @@ Policy = Callable[[np.ndarray], np.ndarray]
 """Observation to action, for one environment."""
 
 
+@dataclass(frozen=True)
+class EpisodeOutcome:
+    """What the reference optimizer reads of a fitness episode that another agent keeps for
+    its buffer: the fitness and the number of transitions."""
+
+    fitness: float
+    steps: int
+
+
 @dataclass
 class FitnessEpisode:
     """One candidate's episode: its fitness and every transition, in order."""
@@ -172,8 +181,9 @@ class SharedFitness:
     receives; episode i of the update is evaluated by agent i mod N, the agent whose replay
     buffer it goes to (the lead alone deals them out the same way), and reaches the lead for
     its fitness. The others ``serve`` until the lead ``finish``-es the update; every agent then
-    ``take``-s the episodes it evaluated, in order, for its buffer. With the ``paired`` rule
-    every agent computes what the lead would (the same actor, bit for bit, on every agent)."""
+    ``take``-s the episodes it evaluated, in order, for its buffer; only their outcomes travel.
+    With the ``paired`` rule every agent computes what the lead would (the same actor, bit for
+    bit, on every agent)."""
 
     def __init__(self, team: Team, local: FitnessEvaluator):
         self.team, self.local = team, local
@@ -182,9 +192,11 @@ class SharedFitness:
         self.own: list[FitnessEpisode] = []
         """This agent's episodes of the current update, in order."""
 
-    def evaluate(self, model, candidates: Sequence[Candidate], policy: Policy) -> list:
-        """On the lead: every candidate's ``FitnessEpisode``, in order (``FitnessEvaluator``'s
-        interface)."""
+    def evaluate(
+        self, model, candidates: Sequence[Candidate], policy: Policy
+    ) -> list[EpisodeOutcome]:
+        """On the lead: every candidate's outcome, in order (``FitnessEvaluator``'s interface;
+        the episodes stay with the agents that ``take`` them)."""
         candidates = list(candidates)
         self.team.broadcast(candidates)
         return self._share(model, candidates, policy)
@@ -204,13 +216,13 @@ class SharedFitness:
         own, self.own, self.dealt = self.own, [], 0
         return own
 
-    def _share(self, model, candidates: list[Candidate], policy: Policy) -> list:
+    def _share(self, model, candidates: list[Candidate], policy: Policy) -> list[EpisodeOutcome]:
         n, first = self.team.size, self.dealt
         self.dealt += len(candidates)
         mine = candidates[(self.team.rank - first) % n :: n]
         episodes = self.local.evaluate(model, mine, policy)
         self.own += episodes
-        shares = self.team.gather(episodes)
+        shares = self.team.gather([EpisodeOutcome(e.fitness, e.steps) for e in episodes])
         if shares is None:  # not the lead
             return []
         # position i of the list is agent (first + i) mod N's (i // N)-th

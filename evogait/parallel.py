@@ -39,7 +39,7 @@ import socket
 import tempfile
 import time
 from contextlib import nullcontext
-from dataclasses import asdict
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -50,6 +50,7 @@ import torch.distributed as dist
 from . import paper
 from .analysis import parallel_table_path
 from .experiments import RunConfig, make_run_config
+from .sac import GradientBuffers
 from .store import RunFolder, read_json, results_root, write_json
 from .training import Trainer, train
 
@@ -61,22 +62,51 @@ TEAM_TIMEOUT_S = 6 * 3600
 reference update of a ``paper`` run keeps the others waiting for minutes)."""
 
 
-class SharedGradients:
+def _views(flat: torch.Tensor, parameters: list[torch.Tensor]) -> list[torch.Tensor]:
+    """Consecutive pieces of ``flat`` shaped like ``parameters``."""
+    views, offset = [], 0
+    for parameter in parameters:
+        views.append(flat[offset : offset + parameter.numel()].view_as(parameter))
+        offset += parameter.numel()
+    return views
+
+
+def _point_gradients(parameters: list[torch.Tensor], buffers: list[torch.Tensor]) -> None:
+    for parameter, buffer in zip(parameters, buffers, strict=True):
+        parameter.grad = buffer
+
+
+def _group_key(parameters: list[torch.Tensor]) -> tuple[torch.Size, ...]:
+    return tuple(parameter.shape for parameter in parameters)
+
+
+@dataclass
+class _SharedGroup:
+    """One optimizer's gradients in shared memory: the agents' rows, in two sets that alternate
+    (``sets[parity][rank]``), each row's views as the parameters, and this agent's mean."""
+
+    sets: list[list[torch.Tensor]]
+    own_views: list[list[torch.Tensor]]
+    mean: torch.Tensor
+    mean_views: list[torch.Tensor]
+
+
+class SharedGradients(GradientBuffers):
     """The mean of the agents' gradients through shared memory, for agents on one machine.
 
-    Each agent writes its flattened gradients into its row of a file-backed tensor (in
-    ``/dev/shm`` where there is one), meets the others at a barrier, and sums the rows in rank
-    order, so that every agent computes the same mean bit for bit. The barrier is made of
-    pipes: each agent sends its rank to every other agent's FIFO and reads until it has one
-    token from each; the kernel orders the writes to memory before the wake-up on every
-    architecture. Two sets of rows alternate, so one barrier per average suffices: an agent
-    overwrites a set only after a later barrier, which every agent passes only once it has read
-    that set."""
+    Each agent's gradients are written straight into its row of a file-backed tensor (in
+    ``/dev/shm`` where there is one: the row's views are the parameters' ``.grad`` while
+    FastSAC writes them); the agent meets the others at a barrier and adds the rows in rank
+    order into a mean of its own, whose views the optimizer then steps on, so that every agent
+    steps on the same mean bit for bit. The barrier is made of pipes: each agent sends its rank
+    to every other agent's FIFO and reads until it has one token from each; the kernel orders
+    the writes to memory before the wake-up on every architecture. Two sets of rows alternate,
+    so one barrier per average suffices: an agent writes into a set only after a later barrier,
+    which every agent passes only once it has read that set."""
 
     def __init__(self, folder: Path, rank: int, size: int):
         self.folder, self.rank, self.size = folder, rank, size
-        self.rows: dict[int, torch.Tensor] = {}
-        """Per size of gradients (each optimizer's), its two sets of rows: (2, agents, size)."""
+        self.groups: dict[tuple[torch.Size, ...], _SharedGroup] = {}
         self.parity = 0
         self.passed = 0
         self.tokens = [0] * size
@@ -92,14 +122,23 @@ class SharedGradients:
             if k != self.rank
         ]
 
-    def _rows(self, n: int) -> torch.Tensor:
-        """The shared rows for gradients of ``n`` numbers, mapped at first use (every agent
-        maps the same file; whoever maps it first creates it, at the same size)."""
-        if n not in self.rows:
+    def _group(self, parameters: list[torch.Tensor]) -> _SharedGroup:
+        """The shared rows of ``parameters``' gradients, mapped at first use (every agent maps
+        the same file, named by the gradients' size; whoever maps it first creates it)."""
+        key = _group_key(parameters)
+        if key not in self.groups:
+            n = sum(parameter.numel() for parameter in parameters)
             path = str(self.folder / f"gradients-{n}")
-            flat = torch.from_file(path, shared=True, size=2 * self.size * n)
-            self.rows[n] = flat.view(2, self.size, n)
-        return self.rows[n]
+            rows = torch.from_file(path, shared=True, size=2 * self.size * n).view(2, self.size, n)
+            sets = [list(rows[parity]) for parity in range(2)]
+            mean = torch.empty(n)
+            self.groups[key] = _SharedGroup(
+                sets=sets,
+                own_views=[_views(sets[parity][self.rank], parameters) for parity in range(2)],
+                mean=mean,
+                mean_views=_views(mean, parameters),
+            )
+        return self.groups[key]
 
     @staticmethod
     def create(folder: Path, size: int) -> None:
@@ -107,13 +146,24 @@ class SharedGradients:
         for k in range(size):
             os.mkfifo(folder / f"barrier-{k}")
 
-    def average(self, grads: list[torch.Tensor]) -> torch.Tensor:
-        """The agents' mean of ``grads``, flattened."""
-        rows = self._rows(sum(g.numel() for g in grads))[self.parity]
-        torch.cat([g.reshape(-1) for g in grads], out=rows[self.rank])
+    def expose(self, parameters: list[torch.Tensor]) -> None:
+        """Let the gradients be written into this agent's row of the set in turn."""
+        _point_gradients(parameters, self._group(parameters).own_views[self.parity])
+
+    def average(self, parameters: list[torch.Tensor]) -> None:
+        """Replace the gradients by the agents' mean."""
+        group = self._group(parameters)
         self._barrier()
+        rows = group.sets[self.parity]
+        if self.size > 1:
+            torch.add(rows[0], rows[1], out=group.mean)
+        else:
+            group.mean.copy_(rows[0])
+        for row in rows[2:]:
+            group.mean.add_(row)
+        group.mean.div_(self.size)
         self.parity ^= 1
-        return rows.sum(0).div_(self.size)
+        _point_gradients(parameters, group.mean_views)
 
     def _barrier(self) -> None:
         self.passed += 1
@@ -131,6 +181,27 @@ class SharedGradients:
     def close(self) -> None:
         for fd in [self.inbox, *self.outboxes]:
             os.close(fd)
+
+
+class AllReducedGradients(GradientBuffers):
+    """The mean of the agents' gradients by gloo's all-reduce, for agents across machines: each
+    optimizer's gradients are views of one flat tensor of this agent's, reduced in place."""
+
+    def __init__(self, size: int):
+        self.size = size
+        self.flats: dict[tuple[torch.Size, ...], tuple[torch.Tensor, list[torch.Tensor]]] = {}
+
+    def expose(self, parameters: list[torch.Tensor]) -> None:
+        key = _group_key(parameters)
+        if key not in self.flats:
+            flat = torch.empty(sum(parameter.numel() for parameter in parameters))
+            self.flats[key] = flat, _views(flat, parameters)
+        _point_gradients(parameters, self.flats[key][1])
+
+    def average(self, parameters: list[torch.Tensor]) -> None:
+        flat, _ = self.flats[_group_key(parameters)]
+        dist.all_reduce(flat)
+        flat.div_(self.size)
 
 
 class GlooTeam:
@@ -151,6 +222,8 @@ class GlooTeam:
         self.rank = rank
         self.size = size
         self.shared: SharedGradients | None = None
+        self.gradients: GradientBuffers = AllReducedGradients(size)
+        """How the agents average their gradients (``FastSAC.gradients``)."""
         nodes = self.gather(node)
         folder = None
         if rank == 0 and nodes is not None and len(set(nodes)) == 1:
@@ -164,20 +237,7 @@ class GlooTeam:
             self.shared = SharedGradients(folder, rank, size)
             self.barrier()
             self.shared.connect()
-
-    def gradient_reducer(self, parameters: list[torch.Tensor]) -> None:
-        """Replace every parameter's gradient by its mean over the agents."""
-        grads = [p.grad for p in parameters if p.grad is not None]
-        if self.shared is not None:
-            flat = self.shared.average(grads)
-        else:
-            flat = torch.cat([g.reshape(-1) for g in grads])
-            dist.all_reduce(flat)
-            flat /= self.size
-        offset = 0
-        for g in grads:
-            g.copy_(flat[offset : offset + g.numel()].view_as(g))
-            offset += g.numel()
+            self.gradients = self.shared
 
     def share_parameters(self, module: torch.nn.Module) -> None:
         for tensor in module.state_dict().values():

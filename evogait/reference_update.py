@@ -60,10 +60,11 @@ class ReferenceUpdater:
 
         return act
 
-    def update(self, step: int, model, keep: Callable[[FitnessEpisode], None]) -> bool:
+    def update(self, step: int, model, keep: Callable[[FitnessEpisode], None] | None) -> bool:
         """Algorithm 1 at training step ``step`` with ``model``'s frozen policy: baseline,
         generations, then the selection rule. Every fitness episode goes to ``keep``, in order,
-        for the replay buffer. Returns whether the reference changed; every decision and its
+        for the replay buffer (None: the agents that share the evaluation keep theirs,
+        ``SharedFitness``). Returns whether the reference changed; every decision and its
         margin goes to ``records``."""
         assert self.optimizer is not None and self.config.update is not None
         settings = self.config.update
@@ -120,7 +121,9 @@ class ReferenceUpdater:
         for index, (parameters, start_seed), episode in zip(
             indices, candidates, episodes, strict=True
         ):
-            keep(episode)
+            if keep is not None:
+                assert isinstance(episode, FitnessEpisode)
+                keep(episode)
             self.transitions += episode.steps
             self.candidates.append(
                 {

@@ -12,7 +12,10 @@ how it computes SB3's losses' gradients:
 - the actor's loss is differentiated through the critics without their weight gradients (SB3
   computes them and then zeroes them), each sample only through the critic that is its minimum
   (the other critics' matrix products leave its row out), and only into the action's columns;
-- every parameter's gradient is written once per step, so nothing is zeroed;
+- every parameter's gradient is written once per step, in place into the buffer that
+  ``gradients`` (``GradientBuffers``) gives it, so nothing is zeroed or allocated: by default
+  the parameter's own ``.grad``; for §4.7's parallel agents their shared rows
+  (``parallel.SharedGradients``), which the optimizers then step on the mean of;
 - Adam is torch's fused kernel of the same rule, called directly (``FusedAdam.step_fused``), and
   the soft target update is SB3's two in-place operations on all weights at once (bit-identical
   to SB3's loop).
@@ -26,7 +29,6 @@ SB3's within float rounding (``tests/test_sac.py``).
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, cast
 
@@ -40,6 +42,28 @@ _HALF_LOG_2PI = math.log(math.sqrt(2 * math.pi))
 _tanh_backward = torch.ops.aten.tanh_backward
 """grad · (1 - y²) for y = tanh(z), one fused kernel."""
 _relu_backward = torch.ops.aten.threshold_backward
+
+
+def _grad(parameter: torch.Tensor) -> torch.Tensor:
+    """The buffer that ``GradientBuffers.expose`` gave ``parameter`` for its gradient."""
+    return cast(torch.Tensor, parameter.grad)
+
+
+class GradientBuffers:
+    """Where ``FastSAC`` writes the gradients of an optimizer's parameters, and what their step
+    then uses. Alone, each parameter's own ``.grad`` (allocated at first use); the parallel
+    agents' (``parallel``) expose shared rows and replace them by the agents' mean."""
+
+    def expose(self, parameters: list[torch.Tensor]) -> None:
+        """Before the gradients of ``parameters`` are written: give each a ``.grad`` to be
+        overwritten."""
+        for parameter in parameters:
+            if parameter.grad is None:
+                parameter.grad = torch.empty_like(parameter)
+
+    def average(self, parameters: list[torch.Tensor]) -> None:
+        """After they are written: make each ``.grad`` the gradient to step on (alone, the
+        learner's own)."""
 
 
 class _Mlp:
@@ -82,17 +106,17 @@ class _Mlp:
         weights: bool = True,
         input_columns: slice | None = None,
     ) -> torch.Tensor | None:
-        """Back-propagate ``grad`` (of the last output); with ``weights`` set each parameter's
-        ``.grad`` to its gradient. Returns the gradient of the input's ``input_columns`` when
-        they are given."""
+        """Back-propagate ``grad`` (of the last output); with ``weights`` write each
+        parameter's gradient into its ``.grad``. Returns the gradient of the input's
+        ``input_columns`` when they are given."""
         for k in range(len(self.layers) - 1, -1, -1):
             layer = self.layers[k]
             if k < len(self.layers) - 1 or last_activated:
                 y = outputs[k + 1]
                 grad = _tanh_backward(grad, y) if self.tanh else _relu_backward(grad, y, 0)
             if weights:
-                layer.weight.grad = grad.t() @ outputs[k]
-                layer.bias.grad = grad.sum(0)
+                torch.mm(grad.t(), outputs[k], out=_grad(layer.weight))
+                torch.sum(grad, 0, out=_grad(layer.bias))
             if k > 0:
                 grad = grad @ layer.weight
             elif input_columns is not None:
@@ -173,9 +197,9 @@ class FastSAC(SAC):
         if policy_kwargs.get("optimizer_class", FusedAdam) is not FusedAdam:
             raise ValueError("FastSAC computes Adam's update with FusedAdam; no other optimizer")
         policy_kwargs["optimizer_class"] = FusedAdam
-        self.gradient_reducer: Callable[[list[torch.Tensor]], None] | None = None
-        """Called with each optimizer's parameters between their gradients and their step: the
-        parallel agents' averaging of gradients (``parallel.GlooTeam``); None alone."""
+        self.gradients = GradientBuffers()
+        """Where each optimizer's gradients are written and averaged (``parallel`` sets the
+        agents' own)."""
         super().__init__(policy, env, policy_kwargs=policy_kwargs, **kwargs)
 
     def _setup_model(self) -> None:
@@ -193,6 +217,12 @@ class FastSAC(SAC):
         self._critic_parameters: list[torch.Tensor] = list(self.critic.parameters())
         self._actor_parameters: list[torch.Tensor] = list(self.actor.parameters())
         self._target_parameters: list[torch.Tensor] = list(self.critic_target.parameters())
+
+    def _excluded_save_params(self) -> list[str]:
+        """Not in a saved model: what ``_setup_model`` rebuilds, and the gradients' buffers."""
+        built = ["_trunk", "_mean_head", "_log_std_head", "_critics", "_targets"]
+        lists = ["_critic_parameters", "_actor_parameters", "_target_parameters"]
+        return [*super()._excluded_save_params(), *built, *lists, "gradients"]
 
     # -- the actor: squashed Gaussian (SB3's SquashedDiagGaussianDistribution) -----------------
     def _act(self, obs: torch.Tensor, next_obs: torch.Tensor) -> _ActorPass:
@@ -228,8 +258,8 @@ class FastSAC(SAC):
         trunk = [output[:n] for output in act.trunk]
         h = trunk[-1]
         for head, grad in ((self._mean_head, grad_mean), (self._log_std_head, grad_log_std)):
-            head.weight.grad = grad.t() @ h
-            head.bias.grad = grad.sum(0)
+            torch.mm(grad.t(), h, out=_grad(head.weight))
+            torch.sum(grad, 0, out=_grad(head.bias))
         grad_h = grad_mean @ self._mean_head.weight + grad_log_std @ self._log_std_head.weight
         self._trunk.backward(trunk, grad_h, last_activated=True)
 
@@ -276,7 +306,8 @@ class FastSAC(SAC):
             assert isinstance(self.target_entropy, float)
             shifted = log_prob + self.target_entropy
             logged["ent_coef_loss"].append(-(self.log_ent_coef * shifted).mean())
-            self.log_ent_coef.grad = -shifted.mean().reshape(1)
+            self.gradients.expose([self.log_ent_coef])
+            torch.neg(shifted.mean(), out=_grad(self.log_ent_coef)[0])
             self._step(self.ent_coef_optimizer, [self.log_ent_coef])
         else:
             ent_coef = self.ent_coef_tensor
@@ -290,6 +321,7 @@ class FastSAC(SAC):
         # critics: L = 0.5 Σ_i mean (Q_i - y)²
         critic_input = torch.cat([data.observations.float(), data.actions], dim=1)
         critic_loss = torch.zeros(())
+        self.gradients.expose(self._critic_parameters)
         for critic in self._critics:
             outputs = critic.forward(critic_input)
             error = outputs[-1] - target_q
@@ -318,14 +350,14 @@ class FastSAC(SAC):
             )
             assert grad is not None
             grad_action.index_copy_(0, rows, grad)
+        self.gradients.expose(self._actor_parameters)
         self._actor_backward(act, grad_action, ent_coef / n)
         self._step(self.actor.optimizer, self._actor_parameters)
 
     def _step(self, optimizer: torch.optim.Optimizer, parameters: list[torch.Tensor]) -> None:
         """The optimizer's step on ``parameters``' gradients, averaged over the parallel agents
         first when there are several (the entropy coefficient's optimizer is SB3's own Adam)."""
-        if self.gradient_reducer is not None:
-            self.gradient_reducer(parameters)
+        self.gradients.average(parameters)
         if isinstance(optimizer, FusedAdam):
             optimizer.step_fused()
         else:

@@ -49,7 +49,7 @@ from .reference import ReferenceGenerator
 from .reference_update import ReferenceUpdater
 from .rewards import RewardWeights
 from .robot import get_robot
-from .sac import FastSAC
+from .sac import FastSAC, GradientBuffers
 from .store import (
     CorruptRunError,
     RunFolder,
@@ -124,12 +124,13 @@ def make_model(
 class Team(Protocol):
     """What the agents of a run share: agent 0's values reach the others (``broadcast``,
     ``scatter``), theirs reach agent 0 (``gather``), and with several agents their gradients
-    are averaged before every optimizer step (``gradient_reducer``)."""
+    are averaged before every optimizer step (``gradients``: where FastSAC writes them)."""
 
     rank: int
     size: int
 
-    def gradient_reducer(self, parameters: list[torch.Tensor]) -> None: ...
+    gradients: GradientBuffers
+
     def broadcast(self, value: Any) -> Any: ...
     def gather(self, value: Any) -> list[Any] | None: ...
     def scatter(self, shares: list[Any]) -> Any: ...
@@ -144,8 +145,8 @@ class Solo:
     rank = 0
     size = 1
 
-    def gradient_reducer(self, parameters: list[torch.Tensor]) -> None:
-        """One agent's gradients are their own mean (never called: a solo learner has none)."""
+    gradients = GradientBuffers()
+    """One agent's gradients are their own mean."""
 
     def broadcast(self, value: Any) -> Any:
         return value
@@ -278,7 +279,7 @@ class Trainer:
         self.ec_env.reset(seed=seed + 1)
         self.model = make_model(config, self.train_env)
         if self.team.size > 1:
-            cast(FastSAC, self.model).gradient_reducer = self.team.gradient_reducer
+            cast(FastSAC, self.model).gradients = self.team.gradients
             self.team.share_parameters(self.model.policy)
         self.episodes: list[dict[str, Any]] = []
         """The run's episodes, every agent's, in order of their end (the lead's)."""
@@ -418,9 +419,8 @@ class Trainer:
         shared = self.shared_fitness
         if self.lead:
             started = time.perf_counter()
-            # shared, every agent already keeps the episodes it evaluated (SharedFitness.take)
-            keep = episodes.append if shared is None else (lambda episode: None)
-            self.updater.update(step, self.model, keep)
+            # shared, every agent keeps the episodes it evaluated (SharedFitness.take)
+            self.updater.update(step, self.model, episodes.append if shared is None else None)
             if shared is not None:
                 shared.finish()
             if self.reference_update_s is not None:

@@ -5,6 +5,7 @@ import json
 import os
 import shutil
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -64,6 +65,55 @@ def test_agents_sharing_the_fitness_episodes_compute_what_the_lead_alone_does(tm
         runs.append(folder)
     _same_run(*runs)
     assert runs[0].summary()["replay_buffer_size"] == runs[1].summary()["replay_buffer_size"]
+
+
+AGENT_AVERAGING = """
+import sys, torch
+from evogait.parallel import GlooTeam
+address, rank, node, name, out = sys.argv[1], int(sys.argv[2]), *sys.argv[3:]
+team = GlooTeam(address, rank, 2, node, name)
+groups = [[torch.nn.Parameter(torch.zeros(3, 4)), torch.nn.Parameter(torch.zeros(4))],
+          [torch.nn.Parameter(torch.zeros(5))]]
+means = []
+for step in range(3):
+    for parameters in groups:
+        team.gradients.expose(parameters)
+        for i, p in enumerate(parameters):
+            p.grad.copy_(torch.full_like(p, (rank + 1) * 10**step + i))  # written in place
+        team.gradients.average(parameters)
+        means.append([p.grad.clone() for p in parameters])
+torch.save({"means": means, "kind": type(team.gradients).__name__}, out)
+team.close()
+"""
+
+
+@pytest.mark.parametrize(
+    "nodes, kind", [(("a", "a"), "SharedGradients"), (("a", "b"), "AllReducedGradients")]
+)
+def test_agents_step_on_the_mean_of_the_gradients_they_write(tmp_path, nodes, kind):
+    """Agents on one machine average through shared memory, across machines by all-reduce;
+    either way each step's gradients become the mean (3 steps of 2 optimizers each)."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        address = f"127.0.0.1:{s.getsockname()[1]}"
+    script = tmp_path / "agent.py"
+    script.write_text(AGENT_AVERAGING)
+    outs = [tmp_path / f"agent-{rank}.pt" for rank in range(2)]
+    name = f"test-{os.getpid()}-{kind}"
+    agents = [
+        subprocess.Popen(
+            [sys.executable, str(script), address, str(rank), nodes[rank], name, str(out)]
+        )
+        for rank, out in enumerate(outs)
+    ]
+    assert [agent.wait(timeout=120) for agent in agents] == [0, 0]
+    results = [torch.load(out) for out in outs]
+    assert [r["kind"] for r in results] == [kind, kind]
+    for k, means in enumerate(results[0]["means"]):
+        step = k // 2
+        for i, mean in enumerate(means):
+            assert torch.equal(mean, torch.full_like(mean, 1.5 * 10**step + i))
+            assert torch.equal(mean, results[1]["means"][k][i])
 
 
 def test_uneven_agents_are_refused_with_the_valid_counts():
