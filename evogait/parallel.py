@@ -6,7 +6,9 @@ Each agent is a ``training.Trainer`` in a Ray actor of its own (one CPU). The ag
 its own batch, the group averages them, and every agent applies the same Adam step to the same
 average, so the agents' networks stay one network, bit for bit (checked at the end of the run).
 Agents on one machine average through shared memory (``SharedGradients``: a gloo all-reduce of
-the critics' 0.66 MB took 2-3 ms there, a fifth of an update); across machines, gloo's.
+the critics' 0.66 MB took 2-3 ms there, a fifth of an update); across machines by gloo's
+all-reduce (``AllReducedGradients``). Either way FastSAC writes the gradients straight into the
+buffers they are averaged in (``sac.GradientBuffers``).
 
 This is the paper's "aggregates and averages the gradient data uploaded by these Agents ... and
 finally updates all the Agents" with the global network replicated on every agent instead of
@@ -54,9 +56,11 @@ from .sac import GradientBuffers
 from .store import RunFolder, read_json, results_root, write_json
 from .training import Trainer, train
 
-BARRIER_SPIN_S = 200e-6
+BARRIER_SPIN_S = 2e-3
 """How long an agent polls the barrier before it sleeps on it, when every agent has a core of
-its own (waking a sleeping agent costs more than the wait itself, on a virtual machine most)."""
+its own (waking a sleeping agent costs more than the wait itself, on a virtual machine most:
+2 ms against 0.2 ms gave the parallel bench's 2 agents 1.05x the steps/s, 4 rounds side by side,
+and no round that fell to 1.27x one process as one of 0.2 ms's did)."""
 TEAM_TIMEOUT_S = 6 * 3600
 """How long an agent waits for the others at a synchronisation point before it gives up (the
 reference update of a ``paper`` run keeps the others waiting for minutes)."""
