@@ -96,7 +96,8 @@ class _SharedGroup:
 
 
 class SharedGradients(GradientBuffers):
-    """The mean of the agents' gradients through shared memory, for agents on one machine.
+    """The mean of the agents' gradients through shared memory, for two or more agents on one
+    machine.
 
     Each agent's gradients are written straight into its row of a file-backed tensor (in
     ``/dev/shm`` where there is one: the row's views are the parameters' ``.grad`` while
@@ -159,10 +160,7 @@ class SharedGradients(GradientBuffers):
         group = self._group(parameters)
         self._barrier()
         rows = group.sets[self.parity]
-        if self.size > 1:
-            torch.add(rows[0], rows[1], out=group.mean)
-        else:
-            group.mean.copy_(rows[0])
+        torch.add(rows[0], rows[1], out=group.mean)
         for row in rows[2:]:
             group.mean.add_(row)
         group.mean.div_(self.size)
@@ -230,7 +228,7 @@ class GlooTeam:
         """How the agents average their gradients (``FastSAC.gradients``)."""
         nodes = self.gather(node)
         folder = None
-        if rank == 0 and nodes is not None and len(set(nodes)) == 1:
+        if rank == 0 and nodes is not None and len(set(nodes)) == 1 and size > 1:
             shm = Path("/dev/shm") if Path("/dev/shm").is_dir() else Path(tempfile.gettempdir())
             folder = shm / f"evogait-agents-{name}"
             shutil.rmtree(folder, ignore_errors=True)
