@@ -264,6 +264,19 @@ class StudyData:
                 setattr(self, name, pd.DataFrame(columns=[*RUN_KEYS, *columns]))
 
 
+def amdahl_speed_up(serial_fraction: float, agents):
+    """Amdahl's law: the speed-up of ``agents`` over one when ``serial_fraction`` of one
+    process's time does not parallelise."""
+    return 1 / (serial_fraction + (1 - serial_fraction) / agents)
+
+
+def measured_serial_fraction(speed_up: float, agents: int) -> float:
+    """The serial fraction that a measured ``speed_up`` of ``agents`` implies by Amdahl's law
+    (Karp and Flatt's experimentally determined serial fraction): everything that did not
+    scale, whether serial by design, waiting or contention."""
+    return (1 / speed_up - 1 / agents) / (1 - 1 / agents)
+
+
 def parallel_table_path(profile: str, root=None) -> Path:
     """Where §4.7's measurement of a profile is recorded."""
     return results_root(root) / "tables" / f"parallel_{profile}.json"

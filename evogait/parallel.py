@@ -50,7 +50,7 @@ import torch
 import torch.distributed as dist
 
 from . import paper
-from .analysis import parallel_table_path
+from .analysis import amdahl_speed_up, measured_serial_fraction, parallel_table_path
 from .experiments import RunConfig, make_run_config
 from .sac import GradientBuffers
 from .store import RunFolder, read_json, results_root, write_json
@@ -374,19 +374,6 @@ def parallel_store(profile: str, root=None) -> Path:
     """The store of §4.7's measurement: its own, so that its single-process run is trained beside
     the parallel ones (the grid's run of the same id was timed beside other runs)."""
     return results_root(root) / "parallel" / profile
-
-
-def amdahl_speed_up(serial_fraction: float, agents):
-    """Amdahl's law: the speed-up of ``agents`` over one when ``serial_fraction`` of one
-    process's time does not parallelise."""
-    return 1 / (serial_fraction + (1 - serial_fraction) / agents)
-
-
-def measured_serial_fraction(speed_up: float, agents: int) -> float:
-    """The serial fraction that a measured ``speed_up`` of ``agents`` implies by Amdahl's law
-    (Karp and Flatt's experimentally determined serial fraction): everything that did not
-    scale, whether serial by design, waiting or contention."""
-    return (1 / speed_up - 1 / agents) / (1 - 1 / agents)
 
 
 def measure_parallel(

@@ -18,6 +18,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from evogait import paper
+from evogait.analysis import amdahl_speed_up
 from evogait.reference import ReferenceGenerator
 from evogait.robot import JOINTS_PER_LEG, LEG_NAMES, NUM_JOINTS, side_sign
 from evogait.store import atomic_write, results_root
@@ -473,8 +474,6 @@ def plot_parallel_speed_up(
     """§4.7: the measured speed-up over one process at each agent count (``table`` indexed by
     agents, column ``speed_up``), Amdahl's law from the measured serial fraction out to the
     paper's 10 agents (dashed: a projection), and the paper's speed-ups at 10 agents."""
-    from .parallel import amdahl_speed_up
-
     ax = _axes(ax)
     agents = np.arange(1, paper.PARALLEL_AGENTS + 1)
     amdahl = amdahl_speed_up(serial_fraction, agents)
