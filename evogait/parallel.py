@@ -223,8 +223,7 @@ class GlooTeam:
         )
         self.rank = rank
         self.size = size
-        self.shared: SharedGradients | None = None
-        self.gradients: GradientBuffers = AllReducedGradients(size)
+        self.gradients: GradientBuffers
         """How the agents average their gradients (``FastSAC.gradients``)."""
         nodes = self.gather(node)
         folder = None
@@ -236,10 +235,12 @@ class GlooTeam:
             SharedGradients.create(folder, size)
         folder = self.broadcast(folder)
         if folder is not None:
-            self.shared = SharedGradients(folder, rank, size)
+            shared = SharedGradients(folder, rank, size)
             self.barrier()
-            self.shared.connect()
-            self.gradients = self.shared
+            shared.connect()
+            self.gradients = shared
+        else:
+            self.gradients = AllReducedGradients(size)
 
     def share_parameters(self, module: torch.nn.Module) -> None:
         for tensor in module.state_dict().values():
@@ -270,10 +271,10 @@ class GlooTeam:
         removes the shared memory: after a run's end every agent is done with it (the run ends
         on gathers that the lead passes only once every agent has reached them); after a
         failure the others are stopped, and a mapped file outlives its name."""
-        if self.shared is not None:
-            self.shared.close()
+        if isinstance(self.gradients, SharedGradients):
+            self.gradients.close()
             if self.rank == 0:
-                shutil.rmtree(self.shared.folder, ignore_errors=True)
+                shutil.rmtree(self.gradients.folder, ignore_errors=True)
         dist.destroy_process_group()
 
 
