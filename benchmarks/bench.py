@@ -11,7 +11,8 @@ counted below), and stable-baselines3's SAC and the framework's ``FastSAC`` in u
 same buffer, each as a fraction of the ceiling.
 
 GA generation: one ``paper``-sized generation (40 candidates, N_EC_step of up-downstairs) in
-this process and on every core, with identical fitness checked.
+this process and on every core, with identical fitness checked; and, as the bound that this
+machine sets, one serial generation in each of as many processes at once.
 
 Training: training steps/s of a group-2 run (Algorithm 3 with one reference update, its
 fitness episodes included in the time) against stable-baselines3 SAC alone with the same
@@ -26,11 +27,14 @@ cores and the memory system as the agents do but never wait for one another.
 
 from __future__ import annotations
 
+import multiprocessing
 import os
 import statistics
 import tempfile
 import time
-from dataclasses import replace
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, replace
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -39,8 +43,9 @@ from stable_baselines3 import SAC
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 from evogait.env import EnvConfig, QuadrupedEnv, connect_direct
-from evogait.experiments import make_run_config
-from evogait.fitness import FitnessEvaluator
+from evogait.experiments import RunConfig, make_run_config
+from evogait.fitness import Candidate, FitnessEvaluator
+from evogait.reference import ReferenceGenerator
 from evogait.robot import get_robot
 from evogait.sac import FastSAC
 from evogait.store import RunFolder
@@ -203,47 +208,109 @@ def bench_sac_update() -> None:
 GA_ROUNDS = 3
 
 
+@dataclass
+class GaGeneration:
+    """One paper-sized GA generation with a frozen (untrained) Table 4 policy: its run's
+    config, fitness environment, base reference, model and candidates."""
+
+    config: RunConfig
+    env: QuadrupedEnv
+    base: ReferenceGenerator
+    model: Any
+    candidates: list[Candidate]
+
+    @classmethod
+    def build(cls) -> GaGeneration:
+        torch.set_num_threads(1)
+        config = make_run_config(2, "up_downstairs", 0, "paper")
+        assert config.update is not None
+        base = base_reference(config)
+        env = QuadrupedEnv(fitness_env_config(config), base)
+        model = make_model(config, DummyVecEnv([lambda: env]), buffer_size=1)
+        population = config.update.make_optimizer(0, base.parameter_vector).ask()
+        return cls(config, env, base, model, [(p, 12345) for p in population])
+
+    def policy(self, obs: np.ndarray) -> np.ndarray:
+        return self.model.predict(obs, deterministic=True)[0]
+
+    def evaluate(self, evaluator: FitnessEvaluator) -> list:
+        return evaluator.evaluate(self.model, self.candidates, self.policy)
+
+
+_BOUND_PROCESS: dict[str, Any] = {}
+
+
+def _start_bound_process(ready: Any) -> None:
+    _BOUND_PROCESS.update(generation=GaGeneration.build(), ready=ready)
+
+
+def _timed_serial_generation() -> float:
+    """One serial generation in a process of the GA bench's bound, timed from the moment that
+    every process of the bound is ready (so each process takes exactly one)."""
+    generation = _BOUND_PROCESS["generation"]
+    _BOUND_PROCESS["ready"].wait()
+    start = time.perf_counter()
+    generation.evaluate(FitnessEvaluator(generation.config, generation.env, generation.base))
+    return time.perf_counter() - start
+
+
 def bench_ga_generation() -> None:
-    """One paper-sized GA generation with a frozen (untrained) Table 4 policy."""
-    torch.set_num_threads(1)
-    config = make_run_config(2, "up_downstairs", 0, "paper")
+    """A generation in this process and on every core, and the bound that this machine sets:
+    as many serial generations at once in as many processes, which share the cores and the
+    memory system as the workers do but never wait for one another."""
+    generation = GaGeneration.build()
     workers = os.cpu_count() or 1
-    base = base_reference(config)
-    env = QuadrupedEnv(fitness_env_config(config), base)
-    model = make_model(config, DummyVecEnv([lambda: env]), buffer_size=1)
-    assert config.update is not None
-    population = config.update.make_optimizer(0, base.parameter_vector).ask()
-    candidates = [(p, 12345) for p in population]
-
-    def policy(obs):
-        return model.predict(obs, deterministic=True)[0]
-
+    config, env, base = generation.config, generation.env, generation.base
     evaluators = {1: FitnessEvaluator(config, env, base, 1)}
     evaluators[workers] = FitnessEvaluator(config, env, base, workers)
-    evaluators[workers].evaluate(model, candidates[:workers], policy)  # start the workers
+    evaluators[workers].evaluate(
+        generation.model, generation.candidates[:workers], generation.policy
+    )  # start the workers
+    context = multiprocessing.get_context("spawn")
+    bound_pool = ProcessPoolExecutor(
+        workers,
+        mp_context=context,
+        initializer=_start_bound_process,
+        initargs=(context.Barrier(workers),),
+    )
     times: dict[int, list[float]] = {n: [] for n in evaluators}
+    bound_rate: list[float] = []
+    """Generations per second of the bound's processes together (they need not be as fast as
+    one another: the two cores of a virtual machine often are not)."""
     fitness: dict[int, list[float]] = {}
     steps = 0
-    for _ in range(GA_ROUNDS):
-        for n, evaluator in evaluators.items():
-            start = time.perf_counter()
-            episodes = evaluator.evaluate(model, candidates, policy)
-            times[n].append(time.perf_counter() - start)
-            fitness[n] = [e.fitness for e in episodes]
-            steps = sum(e.steps for e in episodes)
+    with bound_pool:
+        for _ in range(GA_ROUNDS):
+            for n, evaluator in evaluators.items():
+                start = time.perf_counter()
+                episodes = generation.evaluate(evaluator)
+                times[n].append(time.perf_counter() - start)
+                fitness[n] = [e.fitness for e in episodes]
+                steps = sum(e.steps for e in episodes)
+            together = [bound_pool.submit(_timed_serial_generation) for _ in range(workers)]
+            bound_rate.append(sum(1 / f.result() for f in together))
     for evaluator in evaluators.values():
         evaluator.close()
     env.close()
     serial, parallel = statistics.median(times[1]), statistics.median(times[workers])
+    bound_speed_up = serial * statistics.median(bound_rate)
     identical = fitness[1] == fitness[workers]
+    assert config.update is not None
     print(
-        f"GA generation: {len(candidates)} candidates, N_EC_step "
+        f"GA generation: {len(generation.candidates)} candidates, N_EC_step "
         f"{config.update.fitness_steps} on up_downstairs ({steps} steps), "
         f"{GA_ROUNDS} alternating rounds, medians"
     )
     print(f"  in this process         : {serial:8.1f} s")
     print(f"  on {workers} workers            : {parallel:8.1f} s   (same fitness: {identical})")
-    print(f"  speed-up                : {serial / parallel:8.2f}  (target >= 1.7 on 2 workers)")
+    print(
+        f"  {workers} generations at once   : {1 / statistics.median(bound_rate):8.1f} s per "
+        f"generation together, one per process (this machine's bound: {bound_speed_up:.2f}x)"
+    )
+    print(
+        f"  speed-up                : {serial / parallel:8.2f}  (target >= 1.7 on 2 workers); "
+        f"workers / bound {serial / parallel / bound_speed_up:.2f}"
+    )
 
 
 TRAIN_STEPS = 1500
