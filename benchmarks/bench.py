@@ -241,16 +241,17 @@ _BOUND_PROCESS: dict[str, Any] = {}
 
 
 def _start_bound_process(ready: Any) -> None:
-    _BOUND_PROCESS.update(generation=GaGeneration.build(), ready=ready)
+    generation = GaGeneration.build()
+    serial = FitnessEvaluator(generation.config, generation.env, generation.base)
+    _BOUND_PROCESS.update(generation=generation, serial=serial, ready=ready)
 
 
 def _timed_serial_generation() -> float:
     """One serial generation in a process of the GA bench's bound, timed from the moment that
     every process of the bound is ready (so each process takes exactly one)."""
-    generation = _BOUND_PROCESS["generation"]
     _BOUND_PROCESS["ready"].wait()
     start = time.perf_counter()
-    generation.evaluate(FitnessEvaluator(generation.config, generation.env, generation.base))
+    _BOUND_PROCESS["generation"].evaluate(_BOUND_PROCESS["serial"])
     return time.perf_counter() - start
 
 
@@ -295,7 +296,6 @@ def bench_ga_generation() -> None:
     serial, parallel = statistics.median(times[1]), statistics.median(times[workers])
     bound_speed_up = serial * statistics.median(bound_rate)
     identical = fitness[1] == fitness[workers]
-    assert config.update is not None
     print(
         f"GA generation: {len(generation.candidates)} candidates, N_EC_step "
         f"{config.update.fitness_steps} on up_downstairs ({steps} steps), "
