@@ -25,7 +25,7 @@ import pandas as pd
 from scipy import stats
 
 from . import paper
-from .experiments import RunConfig, make_run_config, study_grid
+from .experiments import PROFILES, RunConfig, make_run_config, study_grid
 from .rewards import RewardWeights
 from .store import RunFolder, read_json, results_root
 from .terrain import get_terrain
@@ -176,19 +176,28 @@ def training_curve(configs: Iterable[RunConfig], root=None, bins: int = 40) -> p
     return pd.DataFrame(rows)
 
 
+def fig11_steps(config: RunConfig) -> int:
+    """Fig. 11's window: "the first 200,000 training steps" of the paper's 1M, the same fraction
+    of this run's steps."""
+    return round(config.schedule.total_steps * paper.FIG11_STEPS / PROFILES["paper"].total_steps)
+
+
 def reward_constituents(config: RunConfig, root=None, bins: int = 20) -> pd.DataFrame | None:
-    """Fig. 11: each weighted reward term's share of the total absolute reward, per step bin."""
+    """Fig. 11: each weighted reward term's share of the total absolute reward, per step bin
+    of the first ``fig11_steps`` steps."""
     e = run_episodes(config, root)
-    return None if e is None else _constituent_shares(e, config.schedule.total_steps, bins)
+    return None if e is None else _constituent_shares(e, fig11_steps(config), bins)
 
 
-def _constituent_shares(e: pd.DataFrame, total_steps: int, bins: int = 20) -> pd.DataFrame:
+def _constituent_shares(e: pd.DataFrame, window_steps: int, bins: int = 20) -> pd.DataFrame:
+    """The shares of the episodes that end within the first ``window_steps`` steps."""
     terms = [c for c in e.columns if c.startswith("reward_")]
-    edges = np.linspace(0, total_steps, bins + 1)
+    e = e[e["end_step"] <= window_steps]
+    edges = np.linspace(0, window_steps, bins + 1)
     e = e.assign(bin=np.clip(np.digitize(e["end_step"], edges) - 1, 0, bins - 1))
     sums = e.groupby("bin")[terms].sum().abs()
     shares = sums.div(sums.sum(axis=1), axis=0)
-    shares.index = (shares.index + 0.5) * total_steps / bins
+    shares.index = (shares.index + 0.5) * window_steps / bins
     shares.index.name = "step"
     return shares.rename(columns=lambda c: c.removeprefix("reward_"))
 
@@ -287,7 +296,7 @@ def _run_row(config: RunConfig, root) -> dict[str, Any] | None:
     episodes = run_episodes(config, root)
     if episodes is None:
         return None
-    shares = _constituent_shares(episodes, config.schedule.total_steps)
+    shares = _constituent_shares(episodes, fig11_steps(config))
     fitness_steps = config.update.fitness_steps if config.update is not None else None
     return {
         **_run_keys(config),
@@ -297,8 +306,10 @@ def _run_row(config: RunConfig, root) -> dict[str, Any] | None:
         "success": _success(episodes, config),
         "final_fitness": final_fitness(folder),
         "fitness_ceiling": None if fitness_steps is None else reward_ceiling(config, fitness_steps),
-        "early_largest": shares.iloc[0].idxmax(),
-        "late_top_two": ",".join(sorted(shares.iloc[-1].nlargest(2).index)),
+        "early_largest": None if shares.empty else shares.iloc[0].idxmax(),
+        "late_top_two": None
+        if shares.empty
+        else ",".join(sorted(shares.iloc[-1].nlargest(2).index)),
     }
 
 

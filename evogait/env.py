@@ -90,7 +90,7 @@ class EnvConfig:
     max_tilt_rad: float = math.radians(60.0)
     """Roll or pitch beyond this ends the episode (fall)."""
     min_base_height_m: float = 0.12
-    """Base closer than this to the terrain ends the episode (fall)."""
+    """Base closer than this to the lowest terrain under the trunk ends the episode (fall)."""
     pushes: bool = False
     """Apply §4.6's external pushes: on during [1, 2) s, [3, 4) s, …"""
     push_force_range_n: tuple[float, float] = (20.0, 50.0)
@@ -292,6 +292,7 @@ class QuadrupedEnv(gym.Env):
                 torques_nm=torques,
                 joint_velocities_rad_s=velocities,
                 substep_s=self.config.substep_s,
+                roll_pitch_rad=s.roll_pitch_yaw[:2],
                 angular_velocity_xy_rad_s=body_velocity[:2],
                 foot_velocities_m_s=s.foot_velocities_world,
                 contacts=s.contacts,
@@ -447,15 +448,26 @@ class QuadrupedEnv(gym.Env):
     # -- termination --------------------------------------------------------------------------
     def _termination_reason(self, s: _SimState) -> str | None:
         """Why the episode ends now, or None: ``tilt`` (roll or pitch beyond the limit) or
-        ``fall`` (base too low above the terrain). Contacts never end an episode: a body part on
-        the ground or touching another is penalised through C_u (§5: early in training the robot
-        "is mainly in a fall or self-collision state", and R_u dominates)."""
+        ``fall`` (base too low above the lowest terrain under the trunk's footprint, so that a
+        body carried over a riser or a crest at standing height is not judged fallen).
+        Contacts never end an episode: a body part on the ground or touching another is
+        penalised through C_u (§5: early in training the robot "is mainly in a fall or
+        self-collision state", and R_u dominates). ``docs/interpretations.md``, row 15."""
         if max(abs(s.roll_pitch_yaw[0]), abs(s.roll_pitch_yaw[1])) > self.config.max_tilt_rad:
             return "tilt"
-        ground = float(self.terrain.height_m(s.base_position[0], s.base_position[1]))
-        if s.base_position[2] - ground < self.config.min_base_height_m:
+        if (
+            s.base_position[2] - self._lowest_terrain_under_trunk_m(s)
+            < self.config.min_base_height_m
+        ):
             return "fall"
         return None
+
+    def _lowest_terrain_under_trunk_m(self, s: _SimState) -> float:
+        """The lowest terrain height under the base centre and the four abduction axes (the
+        corners of the trunk), seen from above."""
+        corners = np.array([self.robot.legs.hip_position_m(leg) for leg in range(len(LEG_NAMES))])
+        points = s.base_position + np.vstack([np.zeros(3), corners]) @ s.base_rotation.T
+        return float(np.min(self.terrain.height_m(points[:, 0], points[:, 1])))
 
     def _info(self, s: _SimState, terms: dict[str, float], reason: str | None) -> dict[str, Any]:
         return {

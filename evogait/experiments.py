@@ -2,7 +2,9 @@
 
 A run is fully described by a ``RunConfig``: the group, the terrain, the seed, the profile and
 every number the profile implies. Its id is readable and ends in a hash of the whole resolved
-configuration, so two runs share an id exactly when they would compute the same thing.
+configuration, so two runs share an id exactly when they would compute the same thing. The
+hash covers ``SETUP_VERSION`` too: a change of the code that alters what a run computes under the
+same configuration raises it, so runs of two set-ups never share an id or a table.
 """
 
 from __future__ import annotations
@@ -270,6 +272,12 @@ MARKER_DROP_M = 0.05
 """How far below its φ0 height the GA may move a marker."""
 
 
+SETUP_VERSION = 3
+"""The study's set-up: what this code computes for a configuration. 3: a fall is judged above
+the lowest terrain under the trunk, every fitness episode sums N_EC_step rewards, R_b reads the
+tilt. Runs of earlier set-ups are in ``results/archive/setup-<n>/``."""
+
+
 @dataclass(frozen=True)
 class RunConfig:
     """Everything one training run depends on; written as ``config.json`` into the run.
@@ -299,8 +307,16 @@ class RunConfig:
     agents: int = 1
     """§4.7's synchronous parallel agents (``parallel``): each steps its own environment, and
     every gradient step averages their gradients. The schedule's steps count across agents."""
+    setup: int = SETUP_VERSION
+    """The set-up the run was made under; only this code's own can be trained or read."""
 
     def __post_init__(self):
+        if self.setup != SETUP_VERSION:
+            raise ValueError(
+                f"this run was made under set-up {self.setup!r}; this code computes set-up "
+                f"{SETUP_VERSION} (runs of earlier set-ups are in results/archive/setup-<n>/; "
+                "check out a commit of their set-up to work with them)"
+            )
         if self.group not in GROUPS:
             raise ValueError(f"unknown group {self.group!r}; choose one of {sorted(GROUPS)}")
         if self.algorithm not in ALGORITHMS:
@@ -412,6 +428,12 @@ class RunConfig:
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> RunConfig:
         """Inverse of ``to_dict``; unknown or missing keys are errors that name them."""
+        if "setup" not in data:
+            raise ValueError(
+                "this run's configuration names no set-up: it was made under set-up 2 or "
+                f"earlier, and this code computes set-up {SETUP_VERSION} (runs of earlier "
+                "set-ups are in results/archive/setup-<n>/)"
+            )
         _check_keys(cls, data)
         _check_keys(Profile, data["schedule"])
         _check_keys(SacSettings, data["sac"])

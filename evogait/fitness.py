@@ -41,18 +41,23 @@ Policy = Callable[[np.ndarray], np.ndarray]
 
 @dataclass(frozen=True)
 class EpisodeOutcome:
-    """What the reference optimizer reads of a fitness episode that another agent keeps for
-    its buffer: the fitness and the number of transitions."""
+    """What the reference optimizer reads of a fitness episode (also of one that another agent
+    keeps for its buffer): the fitness over all its steps, how many transitions reached the
+    buffer, and the step at which it first terminated (-1: it never did)."""
 
     fitness: float
     steps: int
+    """N_EC_step: every fitness episode sums this many rewards (Algorithm 2, line 3)."""
+    transitions: int
+    """Steps up to and including the first termination: those handed to the replay buffer."""
+    terminated_at: int
+    """The step (1-based) of the first termination, or -1."""
 
 
-@dataclass
-class FitnessEpisode:
-    """One candidate's episode: its fitness and every transition, in order."""
+@dataclass(frozen=True)
+class FitnessEpisode(EpisodeOutcome):
+    """One candidate's episode: its outcome and its transitions up to the first termination."""
 
-    fitness: float
     observations: np.ndarray
     next_observations: np.ndarray
     actions: np.ndarray
@@ -60,13 +65,12 @@ class FitnessEpisode:
     terminated: np.ndarray
     truncated: np.ndarray
 
-    @property
-    def steps(self) -> int:
-        return len(self.rewards)
+    def outcome(self) -> EpisodeOutcome:
+        return EpisodeOutcome(self.fitness, self.steps, self.transitions, self.terminated_at)
 
     def add_to(self, buffer: ReplayBuffer) -> None:
         """Append the transitions to SAC's replay buffer as the training loop would."""
-        for t in range(self.steps):
+        for t in range(self.transitions):
             done = bool(self.terminated[t] or self.truncated[t])
             buffer.add(
                 self.observations[t][None],
@@ -82,25 +86,35 @@ def run_episode(
     env: QuadrupedEnv, reference: ReferenceGenerator, policy: Policy, start_seed: int | None
 ) -> FitnessEpisode:
     """Algorithm 2, lines 3-9: reset (from ``start_seed``'s start state when given), then act
-    until the episode ends; the fitness is the sum of the rewards."""
+    for N_EC_step = ``env.config.episode_steps`` steps; the fitness is the sum of all their
+    rewards. A robot that falls goes on from where it lies and keeps collecting the reward of
+    lying there, so falling early never shortens the sum (``docs/interpretations.md``,
+    row 32). The transitions up to the first termination are the episode's for the replay
+    buffer: the training's episodes end there too."""
     env.set_reference(reference)
     obs, _ = env.reset(seed=start_seed)
     rows: list[tuple[Any, ...]] = []
-    while True:
+    fitness, terminated_at = 0.0, -1
+    steps = env.config.episode_steps
+    for step in range(1, steps + 1):
         action = policy(obs)
         next_obs, reward, terminated, truncated, _ = env.step(action)
-        rows.append((obs, next_obs, action, reward, terminated, truncated))
+        fitness += reward
+        if terminated_at < 0:
+            rows.append((obs, next_obs, action, reward, terminated, truncated))
+            if terminated:
+                terminated_at = step
         obs = next_obs
-        if terminated or truncated:
-            break
     columns = list(zip(*rows, strict=True))
-    rewards = np.array(columns[3], dtype=float)
     return FitnessEpisode(
-        fitness=float(sum(columns[3])),
+        fitness=float(fitness),
+        steps=steps,
+        transitions=len(rows),
+        terminated_at=terminated_at,
         observations=np.array(columns[0]),
         next_observations=np.array(columns[1]),
         actions=np.array(columns[2]),
-        rewards=rewards,
+        rewards=np.array(columns[3], dtype=float),
         terminated=np.array(columns[4], dtype=bool),
         truncated=np.array(columns[5], dtype=bool),
     )
@@ -222,7 +236,7 @@ class SharedFitness:
         mine = candidates[(self.team.rank - first) % n :: n]
         episodes = self.local.evaluate(model, mine, policy)
         self.own += episodes
-        shares = self.team.gather([EpisodeOutcome(e.fitness, e.steps) for e in episodes])
+        shares = self.team.gather([e.outcome() for e in episodes])
         if shares is None:  # not the lead
             return []
         # position i of the list is agent (first + i) mod N's (i // N)-th

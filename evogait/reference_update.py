@@ -124,7 +124,7 @@ class ReferenceUpdater:
             if keep is not None:
                 assert isinstance(episode, FitnessEpisode)
                 keep(episode)
-            self.transitions += episode.steps
+            self.transitions += episode.transitions
             self.candidates.append(
                 {
                     "update": self.updates,
@@ -134,7 +134,9 @@ class ReferenceUpdater:
                     "candidate": index,
                     "start_seed": -1 if start_seed is None else start_seed,
                     "fitness": episode.fitness,
-                    "transitions": episode.steps,
+                    "steps": episode.steps,
+                    "transitions": episode.transitions,
+                    "terminated_at": episode.terminated_at,
                     **{f"v{k}": float(v) for k, v in enumerate(parameters)},
                 }
             )

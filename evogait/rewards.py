@@ -3,7 +3,8 @@
 r = ω1·R_v + ω2·R_e + ω3·R_b + ω4·R_f + ω5·R_c + ω6·R_u, ω = [1.5, 0.07, 0.6, 0.3, 0.1, 0.1].
 Table 1 prints R_b and R_f in forms that contradict their own description (R_b as printed is
 largest when the body rocks; R_f as printed repeats R_v); the readings used here are explained in
-``docs/interpretations.md`` (rows R_b and R_f).
+``docs/interpretations.md`` (rows R_b and R_f). What R_b's ‖·‖ reads, the body's tilt or its
+rate of tilting, is ``RewardShape.base_motion_measure`` (row 10).
 """
 
 from __future__ import annotations
@@ -34,16 +35,30 @@ class RewardWeights:
         return {f.name: getattr(self, f.name) for f in fields(self)}
 
 
+BASE_MOTION_MEASURES = ("tilt", "rate")
+"""What R_b penalises: the roll and pitch angles [rad] or their rates [rad/s]."""
+
+
 @dataclass(frozen=True)
 class RewardShape:
     """Coefficients inside the terms (§3: c_b = 4, c_f = 2.5; c_k's gain 4.5)."""
 
     c_b: float = 4.0
-    """Sharpness of the base-motion term R_b [s²/rad²]."""
+    """Sharpness of the base-motion term R_b [1/rad² for the tilt, s²/rad² for the rate]."""
+    base_motion_measure: str = "tilt"
+    """ω_xy of R_b: ``tilt``, the roll and pitch angles (ETG-RL's term of the same weight), or
+    ``rate``, their rates (``docs/interpretations.md``, row 10)."""
     c_f: float = 2.5
     """Sharpness of the foot-slip term R_f [s²/m²]."""
     curriculum_gain: float = 4.5
     """The 4.5 inside c_k = 1 − tanh(4.5·min(V_x − V_d, 0)²)."""
+
+    def __post_init__(self):
+        if self.base_motion_measure not in BASE_MOTION_MEASURES:
+            raise ValueError(
+                f"unknown base_motion_measure {self.base_motion_measure!r}; "
+                f"choose one of {BASE_MOTION_MEASURES}"
+            )
 
 
 def curriculum_factor(forward_velocity_m_s: float, desired_m_s: float, gain: float = 4.5) -> float:
@@ -64,10 +79,11 @@ def reward_energy(
     return float(-c_k * np.sum(np.abs(torques_nm * joint_velocities_rad_s)) * dt_s)
 
 
-def reward_base_motion(angular_velocity_xy_rad_s: np.ndarray, c_k: float, c_b: float) -> float:
-    """R_b = c_k·(1 − tanh(c_b·‖ω_xy‖²)): 1 when the body neither rolls nor pitches."""
-    rate_sq = float(np.sum(np.square(angular_velocity_xy_rad_s)))
-    return float(c_k * (1.0 - np.tanh(c_b * rate_sq)))
+def reward_base_motion(base_motion_xy: np.ndarray, c_k: float, c_b: float) -> float:
+    """R_b = c_k·(1 − tanh(c_b·‖ω_xy‖²)): 1 when the body is level (tilt) or still (rate);
+    ``base_motion_xy`` is ω_xy, roll and pitch or their rates."""
+    squared = float(np.sum(np.square(base_motion_xy)))
+    return float(c_k * (1.0 - np.tanh(c_b * squared)))
 
 
 def reward_foot_slip(foot_velocities_m_s: np.ndarray, contacts: np.ndarray, c_f: float) -> float:
@@ -107,6 +123,8 @@ class StepMeasurements:
     joint_velocities_rad_s: np.ndarray
     """Joint velocities at every substep, shape (substeps, 12)."""
     substep_s: float
+    roll_pitch_rad: np.ndarray
+    """Roll and pitch of the base."""
     angular_velocity_xy_rad_s: np.ndarray
     """Roll and pitch rates of the base."""
     foot_velocities_m_s: np.ndarray
@@ -123,10 +141,12 @@ def weighted_reward_terms(
 ) -> dict[str, float]:
     """Every weighted term ω_i·R_i of one step; the step reward is their sum."""
     c_k = curriculum_factor(m.forward_velocity_m_s, desired_m_s, shape.curriculum_gain)
+    tilt = shape.base_motion_measure == "tilt"
+    base_motion_xy = m.roll_pitch_rad if tilt else m.angular_velocity_xy_rad_s
     terms = {
         "velocity": reward_velocity(m.forward_velocity_m_s, desired_m_s),
         "energy": reward_energy(m.torques_nm, m.joint_velocities_rad_s, m.substep_s, c_k),
-        "base_motion": reward_base_motion(m.angular_velocity_xy_rad_s, c_k, shape.c_b),
+        "base_motion": reward_base_motion(base_motion_xy, c_k, shape.c_b),
         "foot_slip": reward_foot_slip(m.foot_velocities_m_s, m.contacts, shape.c_f),
         "foot_contact": reward_foot_contact(m.contacts, m.desired_stance),
         "unexpected_contact": reward_unexpected_contact(m.unexpected_contacts),

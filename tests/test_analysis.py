@@ -33,6 +33,23 @@ def test_final_window_keeps_late_uncut_episodes():
     assert list(window["return"]) == [3.0, 4.0]
 
 
+def test_fig11_reads_the_first_fifth_of_the_steps():
+    """Fig. 11's data are "the first 200,000 training steps" of 1M: 30,000 of a quick run."""
+    config = make_run_config(2, "flat", 0, "quick")
+    assert analysis.fig11_steps(config) == 30_000
+    episodes = pd.DataFrame(
+        {
+            "end_step": [1_000, 29_000, 31_000, 150_000],
+            "reward_velocity": [0.0, 1.0, 5.0, 5.0],
+            "reward_unexpected_contact": [-3.0, -1.0, 0.0, 0.0],
+        }
+    )
+    shares = analysis._constituent_shares(episodes, analysis.fig11_steps(config), bins=2)
+    assert list(shares.index) == [7_500, 22_500]
+    assert shares.loc[7_500].to_dict() == {"velocity": 0.0, "unexpected_contact": 1.0}
+    assert shares.loc[22_500].to_dict() == {"velocity": 0.5, "unexpected_contact": 0.5}
+
+
 def test_claims_on_an_empty_store_are_not_yet_run(tmp_path):
     table = analysis.claims_table("quick", [0], tmp_path)
     assert len(table) == len(paper.CLAIMS)

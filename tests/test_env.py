@@ -126,6 +126,36 @@ def test_falling_over_terminates_with_a_reason(make_quadruped):
     assert term and info["termination_reason"] in ("fall", "tilt")
 
 
+def _placed(env, x_m: float, z_m: float, roll_rad: float = 0.0):
+    """The termination reason of the robot's state with its base put at (x, 0, z), rolled by
+    ``roll_rad`` (a static placement: no step is simulated)."""
+    c = env._client
+    c.resetBasePositionAndOrientation(
+        env._body, [x_m, 0.0, z_m], c.getQuaternionFromEuler([roll_rad, 0, 0])
+    )
+    return env._termination_reason(env._read_state())
+
+
+@pytest.mark.parametrize("terrain", ["stairs_up", "stairs_down"])
+def test_a_body_carried_over_a_riser_at_standing_height_has_not_fallen(make_quadruped, terrain):
+    """Row 15 of the interpretations: the clearance is read above the lowest terrain under the
+    trunk, so the base centre crossing a riser at standing height (0.25 m over the lower tread,
+    0.10 m over the upper) does not end the episode; lying on a tread or on its back does."""
+    env = make_quadruped(terrain=terrain)
+    env.reset(seed=0)
+    riser = env.terrain.features()[0].x_start_m
+    below = float(env.terrain.height_m(riser - 0.25))
+    above = float(env.terrain.height_m(riser + 0.25))
+    lower, upper = min(below, above), max(below, above)
+    assert upper - lower == pytest.approx(0.15)
+    standing = lower + 0.25 if terrain == "stairs_up" else upper + 0.25
+    assert _placed(env, riser, standing) is None
+    assert _placed(env, riser + 0.05, standing) is None
+    assert _placed(env, riser + 0.25, above + 0.06) == "fall"  # lying on the tread beyond
+    assert _placed(env, riser - 0.4, below + 0.06) == "fall"  # lying on the tread before
+    assert _placed(env, riser - 0.4, lower + 0.25, roll_rad=3.0) == "tilt"  # on its back
+
+
 class _Kneel(StandingReference):
     """Folds the rear legs only: the rear knees and thighs go down, the front legs stand."""
 

@@ -3,6 +3,7 @@ search space, and a RunConfig that is complete and cannot contradict itself."""
 
 import json
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -10,6 +11,7 @@ import pytest
 from evogait.env import EnvConfig
 from evogait.experiments import (
     PROFILES,
+    SETUP_VERSION,
     RunConfig,
     fitness_episode_steps,
     make_run_config,
@@ -18,6 +20,8 @@ from evogait.experiments import (
 from evogait.reference import ReferenceConfig, ReferenceGenerator
 from evogait.robot import GO1
 from evogait.trajectory import TrajectoryParams, initial_markers, leg_ik, max_foot_lift_m
+
+REPO = Path(__file__).resolve().parents[1]
 
 
 def test_paper_schedule_is_10k_then_every_multiple_of_50k():
@@ -124,3 +128,23 @@ def test_speed_and_pushes_show_in_the_run_id():
     assert "-v1.5-" in make_run_config(2, "flat", 0, "smoke", desired_speed_m_s=1.5).run_id
     assert "-push-" in make_run_config(2, "flat", 0, "smoke", pushes=True).run_id
     assert make_run_config(2, "flat", 0, "smoke").run_id.startswith("g2-flat-sac-s0-smoke-")
+
+
+ARCHIVED_SETUP_2 = sorted((REPO / "results" / "archive" / "setup-2" / "runs").glob("*/config.json"))
+
+
+@pytest.mark.parametrize("path", ARCHIVED_SETUP_2, ids=lambda p: p.parent.name)
+def test_the_set_up_change_changes_every_run_id(path):
+    """A run of set-up 2 is refused with a reason, and the same choices under this set-up get
+    another id: runs of two set-ups never share an id or a table."""
+    data = json.loads(path.read_text())
+    with pytest.raises(ValueError, match="set-up 2 or earlier.*results/archive"):
+        RunConfig.from_dict(data)
+    now = RunConfig.from_dict({**data, "setup": SETUP_VERSION})
+    assert now.run_id != path.parent.name
+    assert now.run_id.rsplit("-", 1)[0] == path.parent.name.rsplit("-", 1)[0]
+
+
+def test_a_run_of_another_set_up_is_refused():
+    with pytest.raises(ValueError, match=f"computes set-up {SETUP_VERSION}"):
+        RunConfig(2, "flat", 0, "quick", setup=SETUP_VERSION - 1)

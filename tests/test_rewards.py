@@ -67,6 +67,7 @@ def test_weighted_terms_sum():
         torques_nm=np.ones((10, 12)),
         joint_velocities_rad_s=np.ones((10, 12)),
         substep_s=0.002,
+        roll_pitch_rad=np.zeros(2),
         angular_velocity_xy_rad_s=np.zeros(2),
         foot_velocities_m_s=np.zeros((4, 3)),
         contacts=np.array([1, 1, 1, 1]),
@@ -83,3 +84,29 @@ def test_weighted_terms_sum():
         "unexpected_contact": -0.1,
     }
     assert terms == pytest.approx(expected)
+
+
+@pytest.mark.parametrize("measure", R.BASE_MOTION_MEASURES)
+def test_base_motion_reads_the_chosen_measure(measure):
+    """Row 10 of the interpretations: R_b penalises the tilt (roll, pitch) or its rate."""
+    m = R.StepMeasurements(
+        forward_velocity_m_s=0.5,
+        torques_nm=np.zeros((10, 12)),
+        joint_velocities_rad_s=np.zeros((10, 12)),
+        substep_s=0.002,
+        roll_pitch_rad=np.array([0.3, 0.0]),  # tilted but still
+        angular_velocity_xy_rad_s=np.array([0.0, 2.0]),  # level but rocking
+        foot_velocities_m_s=np.zeros((4, 3)),
+        contacts=np.zeros(4),
+        desired_stance=np.zeros(4),
+        unexpected_contacts=0,
+    )
+    shape = R.RewardShape(base_motion_measure=measure)
+    base_motion = R.weighted_reward_terms(m, 0.5, R.RewardWeights(), shape)["base_motion"]
+    read = 0.3**2 if measure == "tilt" else 2.0**2
+    assert base_motion == pytest.approx(0.6 * (1 - np.tanh(4.0 * read)))
+
+
+def test_an_unknown_base_motion_measure_names_the_choices():
+    with pytest.raises(ValueError, match="choose one of \\('tilt', 'rate'\\)"):
+        R.RewardShape(base_motion_measure="angle")
