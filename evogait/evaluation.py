@@ -69,6 +69,15 @@ def load_reference(config: RunConfig, root=None) -> ReferenceGenerator:
     return base_reference(config).with_parameters(params)
 
 
+def actor_state(weights: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    """The actor's weights from a ``policy.pt``: the actor's own state (what runs write) or,
+    from the runs that saved the whole policy, its ``actor.`` entries."""
+    prefix = "actor."
+    if any(k.startswith(prefix) for k in weights):
+        return {k.removeprefix(prefix): v for k, v in weights.items() if k.startswith(prefix)}
+    return weights
+
+
 def load_policy(config: RunConfig, root=None):
     """The final policy and reference of a complete run; a missing or incomplete run is an
     error that says so."""
@@ -79,7 +88,12 @@ def load_policy(config: RunConfig, root=None):
         weights = torch.load(folder.file(RunFolder.POLICY), weights_only=True)
     except (OSError, RuntimeError) as e:
         raise CorruptRunError(f"{folder.file(RunFolder.POLICY)} is unreadable ({e})") from None
-    model.policy.load_state_dict(weights)
+    try:
+        model.actor.load_state_dict(actor_state(weights))
+    except RuntimeError as e:
+        raise CorruptRunError(
+            f"{folder.file(RunFolder.POLICY)} holds no actor of this run ({e})"
+        ) from None
     env.close()
     return model, load_reference(config, root)
 

@@ -22,6 +22,7 @@ from evogait.analysis import amdahl_speed_up
 from evogait.reference import ReferenceGenerator
 from evogait.robot import JOINTS_PER_LEG, LEG_NAMES, NUM_JOINTS, side_sign
 from evogait.store import atomic_write, results_root
+from evogait.terrain import Terrain
 from evogait.trajectory import MARKER_PHASES, nominal_foot_position, sample
 
 FIGURE_FORMATS: tuple[str, ...] = ("png", "svg")
@@ -150,6 +151,31 @@ def plot_reward_constituents(shares: pd.DataFrame, ax: Axes | None = None) -> Ax
     ax.set_ylabel("share of |reward|")
     ax.set_ylim(0, 1)
     legend_outside(ax)
+    return ax
+
+
+def plot_episode_ends(
+    episodes: pd.DataFrame, terrain: Terrain, ax: Axes | None = None, bin_m: float = 0.05
+) -> Axes:
+    """Where training episodes end along x (``distance_m`` from the start at x = 0), stacked
+    by termination reason (episodes cut at checkpoints left out), with the terrain's risers
+    and slopes marked: a fall test that fires at a feature shows as a peak on its line."""
+    ax = _axes(ax)
+    ended = episodes[episodes["termination_reason"] != "cut"]
+    x = ended["distance_m"].to_numpy(dtype=float)
+    low = min(0.0, float(np.floor(x.min() / bin_m) * bin_m)) if len(x) else 0.0
+    high = max(bin_m, float(np.ceil(x.max() / bin_m) * bin_m)) if len(x) else bin_m
+    edges = np.arange(low, high + bin_m / 2, bin_m)
+    reasons = sorted(ended["termination_reason"].unique())
+    groups = [x[ended["termination_reason"].to_numpy() == r] for r in reasons]
+    if groups:
+        ax.hist(groups, bins=list(edges), stacked=True, label=reasons)
+    for f in terrain.features():
+        if f.x_start_m <= high:
+            ax.axvline(f.x_start_m, color="0.5", lw=0.8, ls="--")
+    ax.set(xlabel="x where the episode ended [m]", ylabel="episodes", title=terrain.name)
+    if groups:
+        ax.legend(fontsize="small")
     return ax
 
 

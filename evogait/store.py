@@ -4,7 +4,8 @@ A run folder holds ``config.json`` (the resolved configuration), ``provenance.js
 package versions, machine, profile, seed, wall time, status), ``episodes.csv`` (one row per
 training episode, every reward term summed), ``candidates.csv`` (every fitness evaluation of every
 reference update), ``references.json`` (the reference chosen at each update), ``policy.pt`` (the
-final policy's ``state_dict``, loadable with ``torch.load(weights_only=True)``), ``summary.json``
+final actor's ``state_dict``, loadable with ``torch.load(weights_only=True)``: all that evaluating
+the policy needs), ``summary.json``
 (written last: its presence marks a complete run) and, while training, ``checkpoint/``.
 Nothing is pickled: JSON, CSV, ``.npz`` without objects and torch state dicts.
 """

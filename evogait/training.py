@@ -570,7 +570,8 @@ class Trainer:
         if len(set(digests)) > 1:
             raise RuntimeError(f"the agents' networks differ at the end: {digests}")
         self._write_tables()
-        torch.save(self.model.policy.state_dict(), self.folder.file(RunFolder.POLICY))
+        # the actor alone: it is what evaluation needs (the critics stay in the checkpoint)
+        torch.save(self.model.actor.state_dict(), self.folder.file(RunFolder.POLICY))
         write_json(
             self.folder.file("reference.json"),
             {

@@ -331,3 +331,21 @@ def test_bad_command_line_arguments_name_the_flag_and_make_nothing(
     assert stop.value.code == 2
     assert re.search(message, capsys.readouterr().err)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_policy_file_of_the_whole_policy_still_loads(tmp_path):
+    """Runs write the actor alone; runs that saved the whole policy (critics and targets too)
+    load to the same actor."""
+    import torch
+
+    config = make_run_config(1, "flat", 0, "smoke")
+    folder = train(config, root=tmp_path, progress=False)
+    model, _ = evaluation.load_policy(config, tmp_path)
+    actor = {k: v.clone() for k, v in model.actor.state_dict().items()}
+    assert torch.load(folder.file(RunFolder.POLICY), weights_only=True).keys() == actor.keys()
+    torch.save(model.policy.state_dict(), folder.file(RunFolder.POLICY))
+    again, _ = evaluation.load_policy(config, tmp_path)
+    assert all(torch.equal(again.actor.state_dict()[k], v) for k, v in actor.items())
+    torch.save({"mu.weight": torch.zeros(1)}, folder.file(RunFolder.POLICY))
+    with pytest.raises(CorruptRunError, match="holds no actor of this run"):
+        evaluation.load_policy(config, tmp_path)

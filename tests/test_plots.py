@@ -93,3 +93,25 @@ def test_save_figure_defaults_to_results_figures(tmp_path, monkeypatch, referenc
     paths = plots.save_figure(ax.figure, "fig3")
     assert [p.parent for p in paths] == [tmp_path / "figures"] * 2
     assert all(p.is_file() for p in paths)
+
+
+def test_episode_ends_stack_by_reason_and_mark_the_risers():
+    import pandas as pd
+
+    from evogait.terrain import get_terrain
+
+    episodes = pd.DataFrame(
+        {
+            "distance_m": [0.52, 0.53, 0.55, 2.4, 1.0],
+            "termination_reason": ["fall", "fall", "tilt", "timeout", "cut"],
+        }
+    )
+    terrain = get_terrain("up_downstairs")
+    ax = plots.plot_episode_ends(episodes, terrain, bin_m=0.1)
+    labels = ax.get_legend_handles_labels()[1]
+    assert labels == ["fall", "tilt", "timeout"]
+    falls = ax.containers[0]  # stacked first
+    assert sum(bar.get_height() for bar in falls) == 2
+    risers = [line.get_xdata()[0] for line in ax.lines]
+    shown = [f.x_start_m for f in terrain.features() if f.x_start_m <= 2.5]
+    assert risers == shown and 0.5 in risers

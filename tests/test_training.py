@@ -28,7 +28,7 @@ def test_every_group_trains_under_smoke(tmp_path, group):
     assert len(episodes) == summary["episodes"] > 0
     assert {f"reward_{t}" for t in ("velocity", "energy", "base_motion")} <= set(episodes)
     weights = torch.load(folder.file(RunFolder.POLICY), weights_only=True)
-    assert any(k.startswith("actor") for k in weights)
+    assert "mu.weight" in weights and not any("critic" in k for k in weights)  # the actor alone
     references = folder.references()
     if GROUPS[group].reference_update is None:
         assert references == [] and summary["ec_transitions"] == 0
