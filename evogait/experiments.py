@@ -12,6 +12,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+from collections.abc import Callable
 from dataclasses import MISSING, asdict, dataclass, field, fields, replace
 from typing import Any
 
@@ -527,17 +528,22 @@ WALKING_TERRAINS = ("flat", "upslope_downstairs")
 
 
 def study_grid(profile: str, seeds: tuple[int, ...] = (0,)) -> list[RunConfig]:
-    """Every run the study needs, per seed: groups 0, 1, 2, 5 on the Fig. 5 terrains (Fig. 5b-e,
-    Fig. 8-9, Fig. 11), groups 3 and 4 on the update-rule terrains (Fig. 5f), DDPG and TD3 in
-    group 2 on flat ground (Table 5), group 2 at 1.5 and 2.5 m/s and with pushes (Fig. 6b-g)."""
-    runs: list[RunConfig] = []
-    for seed in seeds:
-        runs += [make_run_config(g, t, seed, profile) for g in (0, 1, 2, 5) for t in FIG5_TERRAINS]
-        runs += [make_run_config(g, t, seed, profile) for g in (3, 4) for t in UPDATE_RULE_TERRAINS]
-        runs += [make_run_config(2, "flat", seed, profile, a) for a in ("ddpg", "td3")]
-        runs += [
-            make_run_config(2, "flat", seed, profile, desired_speed_m_s=v)
-            for v in SPEED_TRACKING_SPEEDS_M_S[1:]
-        ]
-        runs.append(make_run_config(2, "flat", seed, profile, pushes=True))
-    return runs
+    """Every run the study needs, ordered by claim so that a campaign fills the claims table one
+    claim at a time with every seed: groups 1 and 2 on the Fig. 5 terrains (§4.3, the central
+    claim), groups 0 and 5 there (§4.2, §4.5; Figs. 5b-e, 8-9, 11), groups 3 and 4 on the
+    update-rule terrains (§4.4, Fig. 5f), DDPG and TD3 in group 2 on flat ground (Table 5), and
+    group 2 at 1.5 and 2.5 m/s and with pushes (§4.6, Fig. 6b-g)."""
+    blocks: list[Callable[[int], list[RunConfig]]] = [
+        lambda s: [make_run_config(g, t, s, profile) for g in (1, 2) for t in FIG5_TERRAINS],
+        lambda s: [make_run_config(g, t, s, profile) for g in (0, 5) for t in FIG5_TERRAINS],
+        lambda s: [make_run_config(g, t, s, profile) for g in (3, 4) for t in UPDATE_RULE_TERRAINS],
+        lambda s: [make_run_config(2, "flat", s, profile, a) for a in ("ddpg", "td3")],
+        lambda s: [
+            *(
+                make_run_config(2, "flat", s, profile, desired_speed_m_s=v)
+                for v in SPEED_TRACKING_SPEEDS_M_S[1:]
+            ),
+            make_run_config(2, "flat", s, profile, pushes=True),
+        ],
+    ]
+    return [config for block in blocks for seed in seeds for config in block(seed)]

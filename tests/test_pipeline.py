@@ -19,6 +19,10 @@ def test_grid_covers_the_papers_comparisons():
     assert {c.env.desired_speed_m_s for c in grid} == {0.5, 1.5, 2.5}
     assert any(c.env.pushes for c in grid)
     assert {c.group for c in grid} == set(range(6))
+    # ordered by claim: §4.3's groups 1 and 2 on the Fig. 5 terrains first, for every seed
+    first = grid[: 2 * 2 * 7]
+    assert {(c.group, c.seed) for c in first} == {(g, s) for g in (1, 2) for s in (0, 1)}
+    assert [c.seed for c in first] == [0] * 14 + [1] * 14
 
 
 def test_reproduce_trains_through_papermill_then_skips(tmp_path, capsys):
