@@ -15,7 +15,7 @@ from .experiments import (
     PROFILES,
     SELECTION_RULES,
 )
-from .terrain import CATALOGUE
+from .terrain import CATALOGUE, H_READINGS
 
 
 def _bounded(kind, low, high, what):
@@ -70,6 +70,12 @@ def _add_run_arguments(p: argparse.ArgumentParser, pushes_help: str) -> None:
         help="§4.7's synchronous parallel agents averaging gradients, on Ray (steps count "
         "across agents; RAY_ADDRESS for a cluster)",
     )
+    p.add_argument(
+        "--h-reading",
+        default="riser",
+        choices=list(H_READINGS),
+        help="Fig. 4's h: one riser of the stairs, or the rise of a flight of two",
+    )
     p.add_argument("--results", default=None, help="results store root (default: results/)")
 
 
@@ -86,6 +92,7 @@ def _config(args: argparse.Namespace):
         pushes=args.pushes,
         selection=args.selection,
         agents=args.agents,
+        h_reading=args.h_reading,
     )
 
 

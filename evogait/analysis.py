@@ -16,7 +16,7 @@ Definitions used throughout (also in docs/interpretations.md):
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -25,6 +25,7 @@ import pandas as pd
 from scipy import stats
 
 from . import paper
+from .env import DEFAULT_H_READING
 from .experiments import PROFILES, RunConfig, make_run_config, study_grid
 from .rewards import RewardWeights
 from .store import RunFolder, read_json, results_root
@@ -225,7 +226,7 @@ def table5(profile: str, seeds: Iterable[int], root=None) -> pd.DataFrame:
 
 
 # -- what the claims are judged on -----------------------------------------------------------
-RUN_KEYS = ("group", "terrain", "algorithm", "desired_speed_m_s", "pushes", "seed")
+RUN_KEYS = ("group", "terrain", "algorithm", "desired_speed_m_s", "pushes", "seed", "h_reading")
 """Columns that identify a run of the study grid in ``StudyData.runs`` and ``.walks``."""
 RUN_COLUMNS = (
     "final_reward",
@@ -247,6 +248,7 @@ def _run_keys(config: RunConfig) -> dict[str, Any]:
         "desired_speed_m_s": config.env.desired_speed_m_s,
         "pushes": config.env.pushes,
         "seed": config.seed,
+        "h_reading": config.h_reading,
     }
 
 
@@ -266,11 +268,24 @@ class StudyData:
     parallel: dict[str, dict[str, Any]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        """Empty tables still have their columns, so every judge can select from them."""
+        """Empty tables still have their columns, so every judge can select from them; rows
+        that name no h reading are of the default one."""
         for name, columns in (("runs", RUN_COLUMNS), ("walks", WALK_COLUMNS)):
             table = getattr(self, name)
             if table.empty:
                 setattr(self, name, pd.DataFrame(columns=[*RUN_KEYS, *columns]))
+            elif "h_reading" not in table:
+                setattr(self, name, table.assign(h_reading=DEFAULT_H_READING))
+
+    def of_h_reading(self, reading: str) -> StudyData:
+        """The runs and walks of one h reading only, labelled as the default reading, so that
+        the judges (which select the default) judge that reading's runs."""
+
+        def only(table: pd.DataFrame) -> pd.DataFrame:
+            kept = table[table["h_reading"] == reading]
+            return kept.assign(h_reading=DEFAULT_H_READING)
+
+        return StudyData(self.profile, only(self.runs), only(self.walks), {})
 
 
 def amdahl_speed_up(serial_fraction: float, agents):
@@ -446,10 +461,17 @@ def verdict(parts: Sequence[Part]) -> str:
 
 
 def _select(table: pd.DataFrame, **keys) -> pd.DataFrame:
-    """Rows of a runs/walks table whose ``RUN_KEYS`` match (defaults: SAC, 0.5 m/s, no pushes)."""
+    """Rows of a runs/walks table whose ``RUN_KEYS`` match (defaults: SAC, 0.5 m/s, no pushes,
+    h read as one riser)."""
     if table.empty:
         return table
-    keys = {"algorithm": "sac", "desired_speed_m_s": 0.5, "pushes": False, **keys}
+    keys = {
+        "algorithm": "sac",
+        "desired_speed_m_s": 0.5,
+        "pushes": False,
+        "h_reading": DEFAULT_H_READING,
+        **keys,
+    }
     mask = np.ones(len(table), dtype=bool)
     for k, v in keys.items():
         column = table[k].to_numpy()
@@ -836,7 +858,30 @@ def judge(c: paper.Claim, data: StudyData) -> dict[str, Any]:
     }
 
 
+def h_reading_claims() -> list[paper.Claim]:
+    """The stairs claims judged again with h read as a flight's rise (``terrain.H_READINGS``):
+    the gain and success claims of groups 1 and 2 that include an ascent of stairs, on those
+    terrains only (the study trains groups 1 and 2 there under that reading)."""
+    claims = []
+    for c in paper.CLAIMS:
+        stairs = tuple(t for t in c.terrains if t in paper.UPSTAIRS_TERRAINS)
+        if stairs and set(c.groups) <= {1, 2} and c.kind in ("reward_gain", "success"):
+            claims.append(
+                replace(
+                    c,
+                    key=f"{c.key}_hflight",
+                    text=f"{c.text} (h read as a flight's rise)",
+                    terrains=stairs,
+                )
+            )
+    return claims
+
+
 def claims_table(profile: str, seeds: Iterable[int], root=None) -> pd.DataFrame:
-    """One row per claim of ``paper.CLAIMS``, judged on the store's runs of ``seeds``."""
+    """One row per claim of ``paper.CLAIMS``, judged on the store's runs of ``seeds``, then a
+    row per stairs claim judged on the runs that read h as a flight's rise (``h_reading``)."""
     data = study_data(profile, seeds, root)
-    return pd.DataFrame([judge(c, data) for c in paper.CLAIMS])
+    flight = data.of_h_reading("flight")
+    rows = [{**judge(c, data), "h_reading": DEFAULT_H_READING} for c in paper.CLAIMS]
+    rows += [{**judge(c, flight), "h_reading": "flight"} for c in h_reading_claims()]
+    return pd.DataFrame(rows)

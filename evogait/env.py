@@ -22,6 +22,7 @@ from .robot import LEG_NAMES, NUM_JOINTS, RobotSpec, get_robot
 from .terrain import Terrain, get_terrain
 
 GRAVITY_M_S2 = 9.81
+DEFAULT_H_READING = "riser"
 OBSERVATION_DIMS = (37, 49)
 """Partial (37-D) and full (49-D) observation of §4.2."""
 
@@ -69,6 +70,8 @@ class EnvConfig:
     """Body from ``robot.ROBOTS``: the Table 2 GO1-like robot or the A1."""
     terrain: str = "flat"
     """Terrain from ``terrain.CATALOGUE`` (or ``slope_<degrees>``)."""
+    h_reading: str = DEFAULT_H_READING
+    """How Fig. 4's h is read for the stairs and combined slopes (``terrain.H_READINGS``)."""
     observation_dim: int = 49
     """49 (full) or 37 (partial: without foot positions), §4.2."""
     desired_speed_m_s: float = 0.5
@@ -106,7 +109,7 @@ class EnvConfig:
                 f"observation_dim must be one of {OBSERVATION_DIMS}, got {self.observation_dim}"
             )
         get_robot(self.robot)
-        get_terrain(self.terrain)
+        get_terrain(self.terrain, self.h_reading)
         for name in ("control_period_s", "substeps", "episode_steps", "action_scale_rad"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
@@ -119,7 +122,12 @@ class EnvConfig:
         return self.control_period_s / self.substeps
 
     def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
+        """The fields; ``h_reading`` only when it is not the default, so that the runs made
+        before it existed keep their ids."""
+        data = asdict(self)
+        if self.h_reading == DEFAULT_H_READING:
+            del data["h_reading"]
+        return data
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> EnvConfig:
@@ -186,7 +194,7 @@ class QuadrupedEnv(gym.Env):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.render_mode = render_mode
         self.robot: RobotSpec = get_robot(self.config.robot)
-        self.terrain: Terrain = get_terrain(self.config.terrain)
+        self.terrain: Terrain = get_terrain(self.config.terrain, self.config.h_reading)
         self.reference: ReferenceGait = reference or StandingReference(self.robot)
         self._urdf = str(self.robot.urdf_path())
         self._client = connect_direct()

@@ -274,7 +274,7 @@ def walking_test(
     env_config = replace(config.env, initial_joint_noise_rad=EVALUATION_JOINT_NOISE_RAD)
     if pushes is not None:
         env_config = replace(env_config, pushes=bool(pushes))
-    terrain = get_terrain(env_config.terrain)
+    terrain = get_terrain(env_config.terrain, env_config.h_reading)
     measures = [
         walking_measures(rollout(model, reference, env_config, steps, seed=seed), terrain)
         for seed in range(episodes)
@@ -505,7 +505,9 @@ def evaluate_run(
     trace = rollout(model, reference, env_config, steps, seed=seed)
     trace["wsm_m"] = wsm_trace_m(trace)
     base = trace["base_position_m"]
-    trace["terrain_height_m"] = get_terrain(env_config.terrain).height_m(base[:, 0], base[:, 1])
+    trace["terrain_height_m"] = get_terrain(env_config.terrain, env_config.h_reading).height_m(
+        base[:, 0], base[:, 1]
+    )
     trace["foot_positions_hip_m"] = foot_positions_in_hip_frames(trace, env_config.robot)
     trace["reference_parameters"] = reference.parameter_vector
     return trace

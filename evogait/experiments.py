@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from .env import EnvConfig
+from .env import DEFAULT_H_READING, EnvConfig
 from .evolution import OPTIMIZERS, make_optimizer
 from .reference import NUM_MARKER_PARAMETERS, ReferenceConfig
 from .robot import get_robot
@@ -310,6 +310,8 @@ class RunConfig:
     every gradient step averages their gradients. The schedule's steps count across agents."""
     setup: int = SETUP_VERSION
     """The set-up the run was made under; only this code's own can be trained or read."""
+    h_reading: str = DEFAULT_H_READING
+    """How Fig. 4's h is read for the stairs (``terrain.H_READINGS``): one riser, or a flight."""
 
     def __post_init__(self):
         if self.setup != SETUP_VERSION:
@@ -385,15 +387,18 @@ class RunConfig:
             episode_steps=PROFILES[self.profile].episode_steps,
             desired_speed_m_s=float(self.desired_speed_m_s),
             pushes=bool(self.pushes),
+            h_reading=self.h_reading,
         )
 
     def _check_env(self, env: EnvConfig) -> None:
         expected = self._resolved_env()
-        for name in ("terrain", "observation_dim", "episode_steps", "desired_speed_m_s", "pushes"):
+        names = ("terrain", "observation_dim", "episode_steps", "desired_speed_m_s", "pushes")
+        for name in (*names, "h_reading"):
             if getattr(env, name) != getattr(expected, name):
                 raise ValueError(
                     f"env.{name} = {getattr(env, name)!r} contradicts the run's "
-                    f"{getattr(expected, name)!r} (from its group, terrain, profile, V_d, pushes)"
+                    f"{getattr(expected, name)!r} (from its group, terrain, profile, V_d, pushes, "
+                    "h reading)"
                 )
 
     def _resolved_update(self) -> UpdateSettings | None:
@@ -419,11 +424,15 @@ class RunConfig:
         return GROUPS[self.group]
 
     def to_dict(self) -> dict[str, Any]:
-        """The resolved configuration; ``agents`` only when there are several, so that the
-        single-process runs keep the ids they had before parallel agents existed."""
+        """The resolved configuration; ``agents`` only when there are several and ``h_reading``
+        only when it is not the default, so that the runs made before either existed keep their
+        ids."""
         data = asdict(self)
+        data["env"] = self.env.to_dict()
         if self.agents == 1:
             del data["agents"]
+        if self.h_reading == DEFAULT_H_READING:
+            del data["h_reading"]
         return data
 
     @classmethod
@@ -457,9 +466,9 @@ class RunConfig:
 
     @property
     def run_id(self) -> str:
-        """``g<group>-<terrain>-<algorithm>[-v<V_d>][-push][-a<N>]-s<seed>-<profile>-<hash>``:
-        V_d, pushes and parallel agents appear when they differ from 0.5 m/s, off and 1; the
-        hash is of the whole resolved configuration."""
+        """``g<group>-<terrain>-<algorithm>[-v<V_d>][-push][-a<N>][-h<reading>]-s<seed>-<profile>-
+        <hash>``: V_d, pushes, parallel agents and the h reading appear when they differ from
+        0.5 m/s, off, 1 and ``riser``; the hash is of the whole resolved configuration."""
         blob = json.dumps(self.to_dict(), sort_keys=True).encode()
         digest = hashlib.sha256(blob).hexdigest()[:8]
         tags = [f"g{self.group}", self.terrain, self.algorithm]
@@ -469,6 +478,8 @@ class RunConfig:
             tags.append("push")
         if self.agents > 1:
             tags.append(f"a{self.agents}")
+        if self.h_reading != DEFAULT_H_READING:
+            tags.append(f"h{self.h_reading}")
         return "-".join([*tags, f"s{self.seed}", self.profile, digest])
 
 
@@ -496,11 +507,21 @@ def make_run_config(
     pushes: bool = False,
     selection: str = "paired",
     agents: int = 1,
+    h_reading: str = DEFAULT_H_READING,
 ) -> RunConfig:
     """Resolve a run of the study from its choices (the paper-literal selection rule on
-    request: ``selection="paper"``; §4.7's parallel agents with ``agents > 1``)."""
+    request: ``selection="paper"``; §4.7's parallel agents with ``agents > 1``; Fig. 4's h read
+    as a flight's rise with ``h_reading="flight"``)."""
     config = RunConfig(
-        group, terrain, seed, profile, algorithm, desired_speed_m_s, pushes, agents=agents
+        group,
+        terrain,
+        seed,
+        profile,
+        algorithm,
+        desired_speed_m_s,
+        pushes,
+        agents=agents,
+        h_reading=h_reading,
     )
     if selection != "paired" and config.update is not None:
         config = replace(config, update=replace(config.update, selection=selection))
@@ -525,16 +546,25 @@ SPEED_TRACKING_SPEEDS_M_S = (0.5, 1.5, 2.5)
 """§4.6's desired speeds."""
 WALKING_TERRAINS = ("flat", "upslope_downstairs")
 """§4.6 evaluates walking (Fig. 6) on these terrains."""
+H_READING_TERRAINS = ("up_downstairs", "upstairs_downslope")
+"""The ascents of stairs on which groups 1 and 2 are trained again with Fig. 4's h read as a
+flight's rise (``terrain.H_READINGS``)."""
 
 
 def study_grid(profile: str, seeds: tuple[int, ...] = (0,)) -> list[RunConfig]:
     """Every run the study needs, ordered by claim so that a campaign fills the claims table one
     claim at a time with every seed: groups 1 and 2 on the Fig. 5 terrains (§4.3, the central
-    claim), groups 0 and 5 there (§4.2, §4.5; Figs. 5b-e, 8-9, 11), groups 3 and 4 on the
+    claim) and again on the stairs with h read as a flight's rise (``H_READING_TERRAINS``),
+    groups 0 and 5 there (§4.2, §4.5; Figs. 5b-e, 8-9, 11), groups 3 and 4 on the
     update-rule terrains (§4.4, Fig. 5f), DDPG and TD3 in group 2 on flat ground (Table 5), and
     group 2 at 1.5 and 2.5 m/s and with pushes (§4.6, Fig. 6b-g)."""
     blocks: list[Callable[[int], list[RunConfig]]] = [
         lambda s: [make_run_config(g, t, s, profile) for g in (1, 2) for t in FIG5_TERRAINS],
+        lambda s: [
+            make_run_config(g, t, s, profile, h_reading="flight")
+            for g in (1, 2)
+            for t in H_READING_TERRAINS
+        ],
         lambda s: [make_run_config(g, t, s, profile) for g in (0, 5) for t in FIG5_TERRAINS],
         lambda s: [make_run_config(g, t, s, profile) for g in (3, 4) for t in UPDATE_RULE_TERRAINS],
         lambda s: [make_run_config(2, "flat", s, profile, a) for a in ("ddpg", "td3")],

@@ -10,13 +10,16 @@ Combined terrains (Fig. 4b): the robot starts in the middle of a flat l0 = 1 m; 
 spans l1 = 1 m horizontally: a slope rises 2·h = 0.30 m over it, a flight of stairs is two
 risers of h = 0.15 m on treads of l1 / 2. The paper gives l0, l1, l2, h and N but not how they
 combine; this reading fits §4.6's timeline of the upslope-downstairs walk (descent from 2.4 s)
-and is recorded, with the evidence, in ``docs/interpretations.md``.
+and is recorded, with the evidence, in ``docs/interpretations.md``. Fig. 4 does not say whether
+h is one riser or the rise of a flight: ``H_READINGS`` names both, ``riser`` (the default, above)
+and ``flight`` (an ascent rises h over l1: two risers of h / 2 = 0.075 m, a slope of h).
 """
 
 from __future__ import annotations
 
 import math
 import re
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -30,6 +33,8 @@ FRICTION = 1.0
 
 L0_M, L1_M, L2_M, STEP_RISE_M, UNITS = 1.0, 1.0, 1.65, 0.15, 10
 """Fig. 4's combined-terrain parameters: l0, l1, l2, h and N."""
+H_READINGS = {"riser": STEP_RISE_M, "flight": STEP_RISE_M / 2}
+"""How Fig. 4's h is read → the height of one riser: h itself, or half of a flight's rise h."""
 STAIR_TREAD_M = L1_M / 2
 """Tread of every stair in the catalogue (two steps over l1)."""
 STAIRS_COUNT = 10
@@ -180,13 +185,17 @@ class _ProfileBuilder:
         return self
 
 
-UNIT_RISE_M = 2 * STEP_RISE_M
-ASCENTS = {
-    "up": lambda b: b.slope(L1_M, UNIT_RISE_M),
-    "down": lambda b: b.slope(L1_M, -UNIT_RISE_M),
-    "upstairs": lambda b: b.stairs(2, STEP_RISE_M),
-    "downstairs": lambda b: b.stairs(2, -STEP_RISE_M),
-}
+def _ascents(riser_m: float) -> dict[str, Callable[[_ProfileBuilder], _ProfileBuilder]]:
+    """The ascents and descents of a combined terrain's unit, each over l1 and rising two
+    risers: a slope or a flight of two stairs."""
+    return {
+        "up": lambda b: b.slope(L1_M, 2 * riser_m),
+        "down": lambda b: b.slope(L1_M, -2 * riser_m),
+        "upstairs": lambda b: b.stairs(2, riser_m),
+        "downstairs": lambda b: b.stairs(2, -riser_m),
+    }
+
+
 COMBINED = {
     "up_downslope": ("up", "down"),
     "up_downstairs": ("upstairs", "downstairs"),
@@ -196,12 +205,12 @@ COMBINED = {
 """The combined terrains of Fig. 4(b): (ascent, descent) of their unit."""
 
 
-def _combined(name: str) -> Terrain:
-    ascent, descent = COMBINED[name]
+def _combined(name: str, riser_m: float) -> Terrain:
+    ascent, descent = (_ascents(riser_m)[part] for part in COMBINED[name])
     b = _ProfileBuilder().flat(LEAD_IN_M + L0_M / 2)
     for _ in range(UNITS):
-        ASCENTS[ascent](b)
-        ASCENTS[descent](b)
+        ascent(b)
+        descent(b)
         b.flat(L2_M)
     return Terrain(name, tuple(b.pieces))
 
@@ -214,12 +223,12 @@ def _slope(angle_deg: float) -> Terrain:
     return Terrain(f"slope_{angle_deg:g}", tuple(pieces))
 
 
-def _stairs(direction: str) -> Terrain:
-    total = STAIRS_COUNT * STEP_RISE_M
+def _stairs(direction: str, riser_m: float) -> Terrain:
+    total = STAIRS_COUNT * riser_m
     if direction == "up":
-        b = _ProfileBuilder().flat(LEAD_IN_M + 1.0).stairs(STAIRS_COUNT, STEP_RISE_M)
+        b = _ProfileBuilder().flat(LEAD_IN_M + 1.0).stairs(STAIRS_COUNT, riser_m)
     else:
-        b = _ProfileBuilder(total).flat(LEAD_IN_M + 1.0).stairs(STAIRS_COUNT, -STEP_RISE_M)
+        b = _ProfileBuilder(total).flat(LEAD_IN_M + 1.0).stairs(STAIRS_COUNT, -riser_m)
     return Terrain(f"stairs_{direction}", tuple(b.pieces))
 
 
@@ -236,14 +245,18 @@ CATALOGUE: tuple[str, ...] = (
 _SLOPE_NAME = re.compile(r"slope_(\d+(?:\.\d+)?)")
 
 
-def get_terrain(name: str) -> Terrain:
-    """The terrain called ``name``; an unknown name is an error that lists the catalogue."""
+def get_terrain(name: str, h_reading: str = "riser") -> Terrain:
+    """The terrain called ``name``, its stairs and combined slopes built under ``h_reading``
+    (``H_READINGS``); an unknown name or reading is an error that lists the choices."""
+    if h_reading not in H_READINGS:
+        raise ValueError(f"unknown h_reading {h_reading!r}; choose one of {list(H_READINGS)}")
+    riser = H_READINGS[h_reading]
     if name == "flat":
         return Terrain("flat", ())
     if name in COMBINED:
-        return _combined(name)
+        return _combined(name, riser)
     if name in ("stairs_up", "stairs_down"):
-        return _stairs(name.removeprefix("stairs_"))
+        return _stairs(name.removeprefix("stairs_"), riser)
     match = _SLOPE_NAME.fullmatch(name)
     if match:
         return _slope(float(match.group(1)))

@@ -52,9 +52,17 @@ def test_fig11_reads_the_first_fifth_of_the_steps():
 
 def test_claims_on_an_empty_store_are_not_yet_run(tmp_path):
     table = analysis.claims_table("quick", [0], tmp_path)
-    assert len(table) == len(paper.CLAIMS)
+    flight = analysis.h_reading_claims()
+    assert len(table) == len(paper.CLAIMS) + len(flight)
+    assert {c.key for c in flight} == {
+        "reference_gain_everywhere_hflight",
+        "group2_succeeds_complex_hflight",
+    }
+    assert all(c.terrains == paper.UPSTAIRS_TERRAINS for c in flight)
+    assert list(table["h_reading"]) == ["riser"] * len(paper.CLAIMS) + ["flight"] * len(flight)
     assert set(table["verdict"]) == {"not yet run"}
     columns = {"claim", "where", "paper", "ours", "profile", "seeds", "verdict", "shown_in", "key"}
+    columns.add("h_reading")
     assert columns == set(table)
     assert table.set_index("key").loc["observation_gain_flat", "shown_in"] == (
         "figures/fig5b_quick.png;notebooks/05_training_rewards_quick.ipynb"
@@ -471,6 +479,6 @@ def test_the_claims_command_prints_every_claim_and_writes_nothing(tmp_path, caps
 
     assert main(["claims", "--profile", "quick", "--results", str(tmp_path)]) == 0
     lines = capsys.readouterr().out.splitlines()
-    assert len(lines) == len(paper.CLAIMS)
+    assert len(lines) == len(paper.CLAIMS) + len(analysis.h_reading_claims())
     assert all(line.startswith("not yet run") for line in lines)
     assert list(tmp_path.iterdir()) == []

@@ -148,3 +148,30 @@ def test_the_set_up_change_changes_every_run_id(path):
 def test_a_run_of_another_set_up_is_refused():
     with pytest.raises(ValueError, match=f"computes set-up {SETUP_VERSION}"):
         RunConfig(2, "flat", 0, "quick", setup=SETUP_VERSION - 1)
+
+
+def test_set_up_3_ids_are_pinned():
+    """A run's id is its configuration's: a change that moves it strands the runs in the store."""
+    assert make_run_config(2, "flat", 0, "quick").run_id == "g2-flat-sac-s0-quick-d2412f5a"
+
+
+def test_h_read_as_a_flight_is_a_named_setting_of_the_run():
+    """Fig. 4's h as the rise of a flight of two risers (0.075 m each) instead of one riser."""
+    riser = make_run_config(2, "up_downstairs", 0, "quick")
+    flight = make_run_config(2, "up_downstairs", 0, "quick", h_reading="flight")
+    assert "h_reading" not in riser.to_dict() and "h_reading" not in riser.to_dict()["env"]
+    assert flight.to_dict()["h_reading"] == flight.env.h_reading == "flight"
+    assert "-hflight-s0-quick-" in flight.run_id and flight.run_id != riser.run_id
+    assert RunConfig.from_dict(flight.to_dict()) == flight
+    from evogait.terrain import get_terrain
+
+    up = get_terrain("up_downstairs", "flight")
+    first = up.features()[0].x_start_m
+    assert up.height_m(first + 0.25) == pytest.approx(0.075)
+    assert up.height_m(first + 0.75) == pytest.approx(0.15)
+    slope = get_terrain("upstairs_downslope", "flight")
+    assert max(slope.height_m(np.linspace(0, 5, 501))) == pytest.approx(0.15)
+    with pytest.raises(
+        ValueError, match=r"unknown h_reading 'step'; choose one of \['riser', 'flight'\]"
+    ):
+        make_run_config(2, "up_downstairs", 0, "quick", h_reading="step")

@@ -14,7 +14,7 @@ from evogait.store import REPO_ROOT, RunFolder
 def test_grid_covers_the_papers_comparisons():
     grid = study_grid("smoke", (0, 1))
     ids = [c.run_id for c in grid]
-    assert len(ids) == len(set(ids)) == 2 * 37
+    assert len(ids) == len(set(ids)) == 2 * (37 + 4)  # 4 runs of the flight reading of h
     assert {c.algorithm for c in grid} == {"sac", "ddpg", "td3"}
     assert {c.env.desired_speed_m_s for c in grid} == {0.5, 1.5, 2.5}
     assert any(c.env.pushes for c in grid)
@@ -23,6 +23,9 @@ def test_grid_covers_the_papers_comparisons():
     first = grid[: 2 * 2 * 7]
     assert {(c.group, c.seed) for c in first} == {(g, s) for g in (1, 2) for s in (0, 1)}
     assert [c.seed for c in first] == [0] * 14 + [1] * 14
+    assert {c.h_reading for c in first} == {"riser"}
+    flight = [c for c in grid if c.h_reading == "flight"]
+    assert grid[28:36] == flight and {c.group for c in flight} == {1, 2}
 
 
 def test_reproduce_trains_through_papermill_then_skips(tmp_path, capsys):
