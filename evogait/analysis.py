@@ -15,6 +15,7 @@ Definitions used throughout (also in docs/interpretations.md):
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -26,7 +27,7 @@ from scipy import stats
 
 from . import paper
 from .env import DEFAULT_H_READING
-from .experiments import PROFILES, RunConfig, make_run_config, study_grid
+from .experiments import FIG5_TERRAINS, PROFILES, RunConfig, make_run_config, study_grid
 from .rewards import RewardWeights
 from .store import RunFolder, read_json, results_root
 from .terrain import get_terrain
@@ -355,6 +356,118 @@ def study_data(profile: str, seeds: Iterable[int], root=None) -> StudyData:
         pd.DataFrame(walks),
         read_json(path) if path.exists() else {},
     )
+
+
+# -- aggregates across terrains (rliable's metrics) -----------------------------------------
+# rliable 1.2.0 computes these with arch's bootstrap, which it pins below 8.0; arch 7.2 fails to
+# import beside the locked pandas 3.1 (``deprecate_kwarg() missing 1 required positional
+# argument``), so they are computed here with numpy and scipy on the same definitions (Agarwal et
+# al., "Deep RL at the edge of the statistical precipice", 2021).
+AGGREGATE_RESAMPLES = 2000
+"""Stratified bootstrap resamples of an aggregate's interval."""
+
+
+def interquartile_mean(scores: np.ndarray) -> float:
+    """IQM: the mean of the middle 50 % of all runs' scores (runs × tasks, pooled)."""
+    return float(stats.trim_mean(np.asarray(scores, dtype=float).ravel(), 0.25))
+
+
+def probability_of_improvement(x: np.ndarray, y: np.ndarray) -> float:
+    """P(X > Y): for each task (column), the chance that a run of X scores above a run of Y
+    (ties count half, the Mann-Whitney U over n·m), averaged over the tasks."""
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    per_task = [
+        np.mean((x[:, k, None] > y[None, :, k]) + 0.5 * (x[:, k, None] == y[None, :, k]))
+        for k in range(x.shape[1])
+    ]
+    return float(np.mean(per_task))
+
+
+def stratified_bootstrap_interval(
+    statistic: Callable[..., float],
+    *score_sets: np.ndarray,
+    confidence: float = 0.95,
+    resamples: int = AGGREGATE_RESAMPLES,
+    seed: int = 0,
+) -> tuple[float, float]:
+    """Percentile interval of ``statistic(*score_sets)`` under a bootstrap that redraws the runs
+    of every task (column) of every set, with replacement, keeping the tasks (rliable's
+    stratified bootstrap). Fewer than ``MIN_SEEDS`` runs give no interval (NaN, NaN)."""
+    sets = [np.asarray(s, dtype=float) for s in score_sets]
+    if min(len(s) for s in sets) < MIN_SEEDS:
+        return (math.nan, math.nan)
+    rng = np.random.default_rng(seed)
+    draws = np.empty(resamples)
+    for b in range(resamples):
+        resampled = [
+            np.take_along_axis(s, rng.integers(0, len(s), size=s.shape), axis=0) for s in sets
+        ]
+        draws[b] = statistic(*resampled)
+    tail = (1 - confidence) / 2 * 100
+    low, high = np.percentile(draws, [tail, 100 - tail])
+    return float(low), float(high)
+
+
+def performance_profile(scores: np.ndarray, thresholds: np.ndarray) -> np.ndarray:
+    """The share of all runs' scores (runs × tasks) above each threshold τ."""
+    pooled = np.asarray(scores, dtype=float).ravel()
+    return np.array([np.mean(pooled > tau) for tau in np.asarray(thresholds, dtype=float)])
+
+
+def normalised_scores(runs: pd.DataFrame, group: int, terrains: Sequence[str]) -> np.ndarray:
+    """A group's final rewards as shares of the reward ceiling, seeds × terrains (only the
+    seeds complete on every terrain; none: shape (0, terrains))."""
+    rows = _select(runs, group=group)
+    rows = rows[rows["terrain"].isin(terrains)]
+    if rows.empty:
+        return np.empty((0, len(terrains)))
+    table = (
+        (rows["final_reward"] / rows["reward_ceiling"])
+        .groupby([rows["seed"], rows["terrain"]])
+        .mean()
+        .unstack("terrain")
+        .reindex(columns=list(terrains))
+        .dropna()
+    )
+    return table.to_numpy(dtype=float)
+
+
+AGGREGATE_COMPARISONS = ((2, 1), (5, 0))
+"""§4.3's GA reference over a fixed one (49-D) and §4.5's over a fixed one (37-D)."""
+
+
+def aggregates(data: StudyData, terrains: Sequence[str] = FIG5_TERRAINS) -> pd.DataFrame:
+    """Per group, the IQM of the normalised final reward over the Fig. 5 terrains with its 95 %
+    stratified-bootstrap interval; per comparison of ``AGGREGATE_COMPARISONS``, the
+    probability of improvement with its interval. Only seeds complete on every terrain count."""
+    rows: list[dict[str, Any]] = []
+    groups = sorted({g for pair in AGGREGATE_COMPARISONS for g in pair})
+    scores = {g: normalised_scores(data.runs, g, terrains) for g in groups}
+    for g in groups:
+        value = interquartile_mean(scores[g]) if len(scores[g]) else math.nan
+        low, high = (
+            stratified_bootstrap_interval(interquartile_mean, scores[g])
+            if len(scores[g])
+            else (math.nan, math.nan)
+        )
+        rows.append(
+            {"metric": "IQM", "groups": str(g), "value": value, "low": low, "high": high}
+            | {"seeds": len(scores[g])}
+        )
+    for new, old in AGGREGATE_COMPARISONS:
+        a, b = scores[new], scores[old]
+        present = len(a) and len(b)
+        value = probability_of_improvement(a, b) if present else math.nan
+        low, high = (
+            stratified_bootstrap_interval(probability_of_improvement, a, b)
+            if present
+            else (math.nan, math.nan)
+        )
+        rows.append(
+            {"metric": "P(improvement)", "groups": f"{new} over {old}", "value": value}
+            | {"low": low, "high": high, "seeds": min(len(a), len(b))}
+        )
+    return pd.DataFrame(rows)
 
 
 # -- verdicts --------------------------------------------------------------------------------
@@ -882,6 +995,31 @@ def claims_table(profile: str, seeds: Iterable[int], root=None) -> pd.DataFrame:
     row per stairs claim judged on the runs that read h as a flight's rise (``h_reading``)."""
     data = study_data(profile, seeds, root)
     flight = data.of_h_reading("flight")
-    rows = [{**judge(c, data), "h_reading": DEFAULT_H_READING} for c in paper.CLAIMS]
+    beside = aggregate_notes(aggregates(data))
+    rows = [
+        {**judge(c, data), "h_reading": DEFAULT_H_READING, "aggregate": beside.get(c.key)}
+        for c in paper.CLAIMS
+    ]
     rows += [{**judge(c, flight), "h_reading": "flight"} for c in h_reading_claims()]
     return pd.DataFrame(rows)
+
+
+AGGREGATE_CLAIMS = {"reference_gain_everywhere": (2, 1), "ga_helps_37d": (5, 0)}
+"""The claims (§4.3, §4.5) shown with the aggregate of their comparison across terrains."""
+
+
+def aggregate_notes(table: pd.DataFrame) -> dict[str, str]:
+    """Claim key → its comparison's probability of improvement and the two IQMs, as text."""
+    notes = {}
+    indexed = table.set_index(["metric", "groups"])
+    for key, (new, old) in AGGREGATE_CLAIMS.items():
+        poi = indexed.loc[("P(improvement)", f"{new} over {old}")]
+        if not poi["seeds"]:
+            continue
+        iqm_new, iqm_old = (indexed.loc[("IQM", str(g)), "value"] for g in (new, old))
+        notes[key] = (
+            f"P(group {new} > group {old}) = {poi['value']:.2f} "
+            f"[{poi['low']:.2f}, {poi['high']:.2f}]; IQM {iqm_new:.2f} vs {iqm_old:.2f} "
+            f"of the ceiling ({int(poi['seeds'])} seeds × {len(FIG5_TERRAINS)} terrains)"
+        )
+    return notes

@@ -18,7 +18,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from evogait import paper
-from evogait.analysis import amdahl_speed_up
+from evogait.analysis import amdahl_speed_up, performance_profile
 from evogait.reference import ReferenceGenerator
 from evogait.robot import JOINTS_PER_LEG, LEG_NAMES, NUM_JOINTS, side_sign
 from evogait.store import atomic_write, results_root
@@ -152,6 +152,34 @@ def plot_reward_constituents(shares: pd.DataFrame, ax: Axes | None = None) -> Ax
     ax.set_ylim(0, 1)
     legend_outside(ax)
     return ax
+
+
+def plot_aggregates(table: pd.DataFrame, scores: Mapping[int, np.ndarray], axes=None) -> np.ndarray:
+    """Aggregates across terrains (``analysis.aggregates``): left, each group's IQM of the
+    normalised final reward with its 95 % interval and each comparison's probability of
+    improvement; right, the performance profiles (share of runs above τ). Returns the axes."""
+    if axes is None:
+        _, axes = plt.subplots(1, 2, figsize=(10, 3.5))
+    left, right = axes
+    labels, values, errors = [], [], []
+    for _, row in table.iterrows():
+        labels.append(f"{row['metric']} {row['groups']}")
+        values.append(row["value"])
+        errors.append([row["value"] - row["low"], row["high"] - row["value"]])
+    y = np.arange(len(labels))
+    err = np.nan_to_num(np.array(errors, dtype=float).T) if errors else None
+    left.errorbar(values, y, xerr=err, fmt="o", capsize=3)
+    left.set_yticks(y, labels)
+    left.axvline(0.5, color="0.7", lw=0.8, ls=":")
+    left.set(xlabel="IQM (share of the reward ceiling) / probability of improvement")
+    taus = np.linspace(0.0, 1.0, 101)
+    for group, group_scores in scores.items():
+        if len(group_scores):
+            right.plot(taus, performance_profile(group_scores, taus), label=f"group {group}")
+    right.set(xlabel="τ (share of the reward ceiling)", ylabel="share of runs above τ")
+    if right.lines:
+        right.legend(fontsize="small")
+    return np.asarray(axes)
 
 
 def plot_episode_ends(

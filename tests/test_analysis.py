@@ -62,7 +62,7 @@ def test_claims_on_an_empty_store_are_not_yet_run(tmp_path):
     assert list(table["h_reading"]) == ["riser"] * len(paper.CLAIMS) + ["flight"] * len(flight)
     assert set(table["verdict"]) == {"not yet run"}
     columns = {"claim", "where", "paper", "ours", "profile", "seeds", "verdict", "shown_in", "key"}
-    columns.add("h_reading")
+    columns |= {"h_reading", "aggregate"}
     assert columns == set(table)
     assert table.set_index("key").loc["observation_gain_flat", "shown_in"] == (
         "figures/fig5b_quick.png;notebooks/05_training_rewards_quick.ipynb"
@@ -482,3 +482,48 @@ def test_the_claims_command_prints_every_claim_and_writes_nothing(tmp_path, caps
     assert len(lines) == len(paper.CLAIMS) + len(analysis.h_reading_claims())
     assert all(line.startswith("not yet run") for line in lines)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_interquartile_mean_and_probability_of_improvement_on_literal_scores():
+    scores = np.array([[0.0, 1.0], [2.0, 3.0], [4.0, 100.0], [5.0, 6.0]])  # 4 runs × 2 tasks
+    assert analysis.interquartile_mean(scores) == pytest.approx(np.mean([2, 3, 4, 5]))
+    better, worse = np.array([[0.9, 0.8], [0.7, 0.6]]), np.array([[0.1, 0.2], [0.3, 0.6]])
+    # task 0: every pair better; task 1: 3 of 4 better and one tie (0.6 = 0.6)
+    assert analysis.probability_of_improvement(better, worse) == pytest.approx((1.0 + 3.5 / 4) / 2)
+    assert analysis.probability_of_improvement(worse, better) == pytest.approx(
+        1 - (1.0 + 3.5 / 4) / 2
+    )
+    profile = analysis.performance_profile(better, np.array([0.0, 0.65, 1.0]))
+    assert list(profile) == [1.0, 0.75, 0.0]
+
+
+def test_stratified_bootstrap_keeps_the_tasks_and_brackets_the_estimate():
+    rng = np.random.default_rng(1)
+    scores = rng.normal([0.2, 0.8], 0.05, size=(10, 2))
+    low, high = analysis.stratified_bootstrap_interval(analysis.interquartile_mean, scores)
+    assert low < analysis.interquartile_mean(scores) < high
+    # the tasks are kept: resampled means of task 1 never mix in task 0's runs
+    task_means = []
+    analysis.stratified_bootstrap_interval(
+        lambda s: task_means.append(s[:, 1].mean()) or 0.0, scores, resamples=200
+    )
+    assert min(task_means) > 0.6
+    assert np.isnan(analysis.stratified_bootstrap_interval(np.mean, scores[:2])).all()
+
+
+def test_aggregates_over_the_fig5_terrains_from_a_runs_table():
+    runs = [
+        _run(g, t, s, final_reward=reward * 100.0, reward_ceiling=100.0)
+        for s in range(3)
+        for t in FIG5_TERRAINS
+        for g, reward in ((0, 0.1), (1, 0.2), (2, 0.5), (5, 0.3))
+    ]
+    runs.append(_run(2, "flat", 3, final_reward=90.0, reward_ceiling=100.0))  # seed 3: flat only
+    data = StudyData("quick", pd.DataFrame(runs))
+    assert analysis.normalised_scores(data.runs, 2, FIG5_TERRAINS).shape == (3, 7)
+    table = analysis.aggregates(data).set_index(["metric", "groups"])
+    assert table.loc[("IQM", "2"), "value"] == pytest.approx(0.5)
+    assert table.loc[("P(improvement)", "2 over 1"), "value"] == 1.0
+    assert table.loc[("P(improvement)", "5 over 0"), "seeds"] == 3
+    notes = analysis.aggregate_notes(analysis.aggregates(data))
+    assert notes["reference_gain_everywhere"].startswith("P(group 2 > group 1) = 1.00")

@@ -115,3 +115,25 @@ def test_episode_ends_stack_by_reason_and_mark_the_risers():
     risers = [line.get_xdata()[0] for line in ax.lines]
     shown = [f.x_start_m for f in terrain.features() if f.x_start_m <= 2.5]
     assert risers == shown and 0.5 in risers
+
+
+def test_aggregates_draw_every_metric_and_a_profile_per_group():
+    import pandas as pd
+
+    table = pd.DataFrame(
+        [
+            {"metric": "IQM", "groups": "1", "value": 0.2, "low": 0.1, "high": 0.3},
+            {"metric": "IQM", "groups": "2", "value": 0.5, "low": 0.4, "high": 0.6},
+            {"metric": "P(improvement)", "groups": "2 over 1", "value": 0.9, "low": 0.7, "high": 1},
+        ]
+    )
+    scores = {1: np.full((3, 7), 0.2), 2: np.full((3, 7), 0.5), 5: np.empty((0, 7))}
+    left, right = plots.plot_aggregates(table, scores)
+    assert [t.get_text() for t in left.get_yticklabels()] == [
+        "IQM 1",
+        "IQM 2",
+        "P(improvement) 2 over 1",
+    ]
+    assert [line.get_label() for line in right.lines] == ["group 1", "group 2"]
+    profile_2 = right.lines[1].get_ydata()
+    assert profile_2[0] == 1.0 and profile_2[-1] == 0.0  # all runs above τ = 0, none above 1
