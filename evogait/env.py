@@ -188,8 +188,15 @@ class QuadrupedEnv(gym.Env):
         config: EnvConfig | None = None,
         reference: ReferenceGait | None = None,
         render_mode: str | None = None,
+        **overrides: Any,
     ):
-        self.config = config or EnvConfig()
+        """``overrides`` are ``EnvConfig`` fields applied over ``config`` (as
+        ``gym.make("evogait/Quadruped-v0", terrain="up_downstairs")`` passes them); an unknown
+        one is an error that names the fields."""
+        config = config or EnvConfig()
+        if overrides:
+            config = EnvConfig.from_dict({**asdict(config), **overrides})
+        self.config = config
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.render_mode = render_mode

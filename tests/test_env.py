@@ -11,6 +11,16 @@ from evogait.rewards import RewardWeights
 from evogait.robot import GO1
 
 
+def test_gym_make_takes_config_fields_as_keywords():
+    env = gym.make("evogait/Quadruped-v0", terrain="up_downstairs", observation_dim=37)
+    assert env.unwrapped.config.terrain == "up_downstairs" and env.observation_space.shape == (37,)
+    env.close()
+    with pytest.raises(
+        ValueError, match=r"unknown EnvConfig fields \['terain'\]; known: .*'terrain'"
+    ):
+        gym.make("evogait/Quadruped-v0", terain="flat")
+
+
 def test_registered_and_passes_check_env():
     env = gym.make("evogait/Quadruped-v0", config=EnvConfig(episode_steps=50))
     check_env(env.unwrapped, skip_render_check=True)
