@@ -71,6 +71,7 @@ def run_parameters(config: RunConfig, root: Path) -> dict:
         "desired_speed_m_s": config.desired_speed_m_s,
         "pushes": config.pushes,
         "selection": "paired" if config.update is None else config.update.selection,
+        "h_reading": config.h_reading,
         "run_id": config.run_id,
         "results": _seen_from_notebooks(root),
     }

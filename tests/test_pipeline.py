@@ -92,3 +92,18 @@ def test_paths_inside_the_repository_are_passed_relative(tmp_path):
     assert pipeline._in_repo(inside / "notebooks" / "x.ipynb") == "results/notebooks/x.ipynb"
     assert pipeline._seen_from_notebooks(inside) == "../results"
     assert pipeline._seen_from_notebooks(tmp_path) == str(tmp_path.resolve())
+
+
+def test_the_training_notebook_takes_every_parameter_of_a_run():
+    """Each choice that names a run (the h reading included) reaches the training notebook,
+    which resolves the same id from them."""
+    import papermill
+
+    from evogait.pipeline import NOTEBOOKS, TRAINING_NOTEBOOK, run_parameters
+
+    declared = papermill.inspect_notebook(str(NOTEBOOKS / TRAINING_NOTEBOOK))
+    config = make_run_config(1, "up_downstairs", 0, "smoke", h_reading="flight")
+    parameters = run_parameters(config, REPO_ROOT / "results")
+    assert set(parameters) <= set(declared)
+    choices = {k: v for k, v in parameters.items() if k not in ("run_id", "results")}
+    assert make_run_config(**choices).run_id == config.run_id
