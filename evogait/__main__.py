@@ -15,7 +15,7 @@ from .experiments import (
     PROFILES,
     SELECTION_RULES,
 )
-from .terrain import CATALOGUE, H_READINGS
+from .terrain import CATALOGUE, DEFAULT_H_READING, H_READINGS
 
 
 def _bounded(kind, low, high, what):
@@ -72,7 +72,7 @@ def _add_run_arguments(p: argparse.ArgumentParser, pushes_help: str) -> None:
     )
     p.add_argument(
         "--h-reading",
-        default="riser",
+        default=DEFAULT_H_READING,
         choices=list(H_READINGS),
         help="Fig. 4's h: one riser of the stairs, or the rise of a flight of two",
     )

@@ -26,11 +26,17 @@ import pandas as pd
 from scipy import stats
 
 from . import paper
-from .env import DEFAULT_H_READING
-from .experiments import FIG5_TERRAINS, PROFILES, RunConfig, make_run_config, study_grid
+from .experiments import (
+    FIG5_TERRAINS,
+    H_READING_TERRAINS,
+    PROFILES,
+    RunConfig,
+    make_run_config,
+    study_grid,
+)
 from .rewards import RewardWeights
 from .store import RunFolder, read_json, results_root
-from .terrain import get_terrain
+from .terrain import DEFAULT_H_READING, get_terrain
 
 FINAL_WINDOW = 0.2
 """Share of the training steps, at the end, over which the final reward is averaged."""
@@ -436,37 +442,35 @@ AGGREGATE_COMPARISONS = ((2, 1), (5, 0))
 """§4.3's GA reference over a fixed one (49-D) and §4.5's over a fixed one (37-D)."""
 
 
+def _estimate(statistic: Callable[..., float], *score_sets: np.ndarray) -> dict[str, float]:
+    """``statistic`` of the score sets and its stratified-bootstrap interval (NaN when a set
+    has no seed)."""
+    if min(len(s) for s in score_sets) == 0:
+        return {"value": math.nan, "low": math.nan, "high": math.nan}
+    low, high = stratified_bootstrap_interval(statistic, *score_sets)
+    return {"value": statistic(*score_sets), "low": low, "high": high}
+
+
 def aggregates(data: StudyData, terrains: Sequence[str] = FIG5_TERRAINS) -> pd.DataFrame:
     """Per group, the IQM of the normalised final reward over the Fig. 5 terrains with its 95 %
     stratified-bootstrap interval; per comparison of ``AGGREGATE_COMPARISONS``, the
     probability of improvement with its interval. Only seeds complete on every terrain count."""
-    rows: list[dict[str, Any]] = []
     groups = sorted({g for pair in AGGREGATE_COMPARISONS for g in pair})
     scores = {g: normalised_scores(data.runs, g, terrains) for g in groups}
-    for g in groups:
-        value = interquartile_mean(scores[g]) if len(scores[g]) else math.nan
-        low, high = (
-            stratified_bootstrap_interval(interquartile_mean, scores[g])
-            if len(scores[g])
-            else (math.nan, math.nan)
-        )
-        rows.append(
-            {"metric": "IQM", "groups": str(g), "value": value, "low": low, "high": high}
-            | {"seeds": len(scores[g])}
-        )
-    for new, old in AGGREGATE_COMPARISONS:
-        a, b = scores[new], scores[old]
-        present = len(a) and len(b)
-        value = probability_of_improvement(a, b) if present else math.nan
-        low, high = (
-            stratified_bootstrap_interval(probability_of_improvement, a, b)
-            if present
-            else (math.nan, math.nan)
-        )
-        rows.append(
-            {"metric": "P(improvement)", "groups": f"{new} over {old}", "value": value}
-            | {"low": low, "high": high, "seeds": min(len(a), len(b))}
-        )
+    rows = [
+        {"metric": "IQM", "groups": str(g), **_estimate(interquartile_mean, scores[g])}
+        | {"seeds": len(scores[g])}
+        for g in groups
+    ]
+    rows += [
+        {
+            "metric": "P(improvement)",
+            "groups": f"{new} over {old}",
+            **_estimate(probability_of_improvement, scores[new], scores[old]),
+            "seeds": min(len(scores[new]), len(scores[old])),
+        }
+        for new, old in AGGREGATE_COMPARISONS
+    ]
     return pd.DataFrame(rows)
 
 
@@ -973,11 +977,11 @@ def judge(c: paper.Claim, data: StudyData) -> dict[str, Any]:
 
 def h_reading_claims() -> list[paper.Claim]:
     """The stairs claims judged again with h read as a flight's rise (``terrain.H_READINGS``):
-    the gain and success claims of groups 1 and 2 that include an ascent of stairs, on those
-    terrains only (the study trains groups 1 and 2 there under that reading)."""
+    the gain and success claims of groups 1 and 2 that include an ascent of stairs, on the
+    terrains where the study trains groups 1 and 2 under that reading only."""
     claims = []
     for c in paper.CLAIMS:
-        stairs = tuple(t for t in c.terrains if t in paper.UPSTAIRS_TERRAINS)
+        stairs = tuple(t for t in c.terrains if t in H_READING_TERRAINS)
         if stairs and set(c.groups) <= {1, 2} and c.kind in ("reward_gain", "success"):
             claims.append(
                 replace(

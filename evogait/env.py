@@ -19,10 +19,9 @@ import numpy as np
 from ._pybullet import connect_direct, pybullet
 from .rewards import RewardShape, RewardWeights, StepMeasurements, weighted_reward_terms
 from .robot import LEG_NAMES, NUM_JOINTS, RobotSpec, get_robot
-from .terrain import Terrain, get_terrain
+from .terrain import DEFAULT_H_READING, Terrain, get_terrain
 
 GRAVITY_M_S2 = 9.81
-DEFAULT_H_READING = "riser"
 OBSERVATION_DIMS = (37, 49)
 """Partial (37-D) and full (49-D) observation of §4.2."""
 
@@ -205,6 +204,11 @@ class QuadrupedEnv(gym.Env):
         self.reference: ReferenceGait = reference or StandingReference(self.robot)
         self._urdf = str(self.robot.urdf_path())
         self._client = connect_direct()
+        legs = range(len(LEG_NAMES))
+        self._trunk_points = np.array(
+            [np.zeros(3), *(self.robot.legs.hip_position_m(i) for i in legs)]
+        )
+        """The base centre and the four abduction axes in the base frame (the fall test's)."""
         self._kp = self.robot.kp_per_joint
         self._kd = self.robot.kd_per_joint
         self.action_space = gym.spaces.Box(-1.0, 1.0, (NUM_JOINTS,), dtype=np.float32)
@@ -479,9 +483,8 @@ class QuadrupedEnv(gym.Env):
 
     def _lowest_terrain_under_trunk_m(self, s: _SimState) -> float:
         """The lowest terrain height under the base centre and the four abduction axes (the
-        corners of the trunk), seen from above."""
-        corners = np.array([self.robot.legs.hip_position_m(leg) for leg in range(len(LEG_NAMES))])
-        points = s.base_position + np.vstack([np.zeros(3), corners]) @ s.base_rotation.T
+        corners of the trunk, ``_trunk_points``), seen from above."""
+        points = s.base_position + self._trunk_points @ s.base_rotation.T
         return float(np.min(self.terrain.height_m(points[:, 0], points[:, 1])))
 
     def _info(self, s: _SimState, terms: dict[str, float], reason: str | None) -> dict[str, Any]:

@@ -18,11 +18,11 @@ from typing import Any
 
 import numpy as np
 
-from .env import DEFAULT_H_READING, EnvConfig
+from .env import EnvConfig
 from .evolution import OPTIMIZERS, make_optimizer
 from .reference import NUM_MARKER_PARAMETERS, ReferenceConfig
 from .robot import get_robot
-from .terrain import L1_M, get_terrain
+from .terrain import DEFAULT_H_READING, L1_M, get_terrain
 from .trajectory import initial_markers, max_foot_lift_m
 
 

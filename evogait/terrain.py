@@ -35,6 +35,8 @@ L0_M, L1_M, L2_M, STEP_RISE_M, UNITS = 1.0, 1.0, 1.65, 0.15, 10
 """Fig. 4's combined-terrain parameters: l0, l1, l2, h and N."""
 H_READINGS = {"riser": STEP_RISE_M, "flight": STEP_RISE_M / 2}
 """How Fig. 4's h is read → the height of one riser: h itself, or half of a flight's rise h."""
+DEFAULT_H_READING = "riser"
+"""The study's reading of h (interpretation 59); ``flight`` is the alternative it also trains."""
 STAIR_TREAD_M = L1_M / 2
 """Tread of every stair in the catalogue (two steps over l1)."""
 STAIRS_COUNT = 10
@@ -245,7 +247,7 @@ CATALOGUE: tuple[str, ...] = (
 _SLOPE_NAME = re.compile(r"slope_(\d+(?:\.\d+)?)")
 
 
-def get_terrain(name: str, h_reading: str = "riser") -> Terrain:
+def get_terrain(name: str, h_reading: str = DEFAULT_H_READING) -> Terrain:
     """The terrain called ``name``, its stairs and combined slopes built under ``h_reading``
     (``H_READINGS``); an unknown name or reading is an error that lists the choices."""
     if h_reading not in H_READINGS:
