@@ -186,15 +186,7 @@ def test_feet_in_hip_frames_undo_the_base_pose():
     )
 
 
-# -- stored runs ---------------------------------------------------------------------------------
-@pytest.fixture(scope="module")
-def smoke_store(tmp_path_factory):
-    root = tmp_path_factory.mktemp("store")
-    config = make_run_config(2, "flat", 0, "smoke")
-    train(config, root=root, progress=False)
-    return root, config
-
-
+# -- stored runs (``smoke_store``: conftest) -------------------------------------------------------
 def test_evaluate_run_returns_the_trace_with_wsm_and_power(smoke_store):
     root, config = smoke_store
     trace = evaluate_run(config, root, duration_s=0.4)

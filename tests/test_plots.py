@@ -1,6 +1,5 @@
 """The figure panels of ``evogait.plots`` draw what they promise; ``save_figure`` writes files."""
 
-import matplotlib
 import matplotlib.pyplot as plt
 import numpy as np
 import pytest
@@ -10,13 +9,7 @@ from evogait import plots
 from evogait.reference import ReferenceGenerator
 from evogait.robot import GO1, NUM_JOINTS
 
-matplotlib.use("Agg")
-
-
-@pytest.fixture(autouse=True)
-def _close_figures():
-    yield
-    plt.close("all")
+pytestmark = pytest.mark.usefixtures("close_figures")
 
 
 @pytest.fixture(scope="module")

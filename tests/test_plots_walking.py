@@ -1,6 +1,5 @@
 """The §4.6 panels of ``evogait.plots`` (Figs. 6-9) draw what they promise from traces."""
 
-import matplotlib
 import matplotlib.pyplot as plt
 import numpy as np
 import pytest
@@ -11,13 +10,7 @@ from evogait import plots
 from evogait.reference import ReferenceGenerator
 from evogait.robot import GO1
 
-matplotlib.use("Agg")
-
-
-@pytest.fixture(autouse=True)
-def _close_figures():
-    yield
-    plt.close("all")
+pytestmark = pytest.mark.usefixtures("close_figures")
 
 
 def trace(steps=100, seed=0):

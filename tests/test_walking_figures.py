@@ -1,33 +1,17 @@
 """``walking_figures.WalkingFigures``: the Fig. 6-7 panels of notebook 06, from a store."""
 
-import matplotlib
 import matplotlib.pyplot as plt
 import pytest
 
 from evogait import plots
 from evogait.experiments import make_run_config
-from evogait.training import train
 from evogait.walking_figures import WalkingFigures
 
-matplotlib.use("Agg")
+pytestmark = pytest.mark.usefixtures("close_figures")
 
 
-@pytest.fixture(autouse=True)
-def _close_figures():
-    yield
-    plt.close("all")
-
-
-@pytest.fixture(scope="module")
-def store(tmp_path_factory):
-    root = tmp_path_factory.mktemp("store")
-    config = make_run_config(2, "flat", 0, "smoke")
-    train(config, root=root, progress=False)
-    return root, config
-
-
-def test_panels_of_a_stored_run_are_drawn_and_saved(store):
-    root, config = store
+def test_panels_of_a_stored_run_are_drawn_and_saved(smoke_store):
+    root, config = smoke_store
     figures = WalkingFigures("smoke", 0, root, duration_s=1.0)
     trace = figures.trace_of(config)
     assert trace is not None and trace["time_s"][-1] == pytest.approx(1.0)
