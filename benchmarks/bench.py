@@ -42,14 +42,15 @@ import torch
 from stable_baselines3 import SAC
 from stable_baselines3.common.vec_env import DummyVecEnv
 
-from evogait.env import EnvConfig, QuadrupedEnv, connect_direct
-from evogait.experiments import RunConfig, make_run_config
-from evogait.fitness import Candidate, FitnessEvaluator
-from evogait.reference import ReferenceGenerator
-from evogait.robot import get_robot
-from evogait.sac import FastSAC
+from evogait.gait.reference import ReferenceGenerator
+from evogait.learn.config import RunConfig, make_run_config
+from evogait.learn.fitness import Candidate, FitnessEvaluator
+from evogait.learn.model import base_reference, fitness_env_config, make_model
+from evogait.learn.sac import FastSAC
+from evogait.learn.trainer import Trainer
+from evogait.sim.env import EnvConfig, QuadrupedEnv, connect_direct
+from evogait.sim.robot import get_robot
 from evogait.store import RunFolder
-from evogait.training import Trainer, base_reference, fitness_env_config, make_model
 
 STEPS_PER_ROUND = 300
 ROUNDS = 5
@@ -345,10 +346,10 @@ def register_bench_profile(name: str, steps: int) -> None:
     """A bench's own short profile of ``steps`` steps: Table 4's networks and batch, one
     reference update halfway (registered in this process, and in every Ray worker by its setup
     hook)."""
-    from evogait import experiments  # by reference: a worker unpickles this function by value
+    from evogait.learn import config  # by reference: a worker unpickles this function by value
 
-    experiments.PROFILES[name] = replace(
-        experiments.PROFILES["quick"],
+    config.PROFILES[name] = replace(
+        config.PROFILES["quick"],
         total_steps=steps,
         learning_starts=WARMUP_STEPS,
         first_update_step=steps // 2,
@@ -403,7 +404,7 @@ def register_parallel_profile() -> None:
 def _parallel_bench_run(agents: int) -> tuple[float, float]:
     """One run of the parallel bench with ``agents`` agents, in a fresh store: the run's own
     wall time and that of the whole call (which includes the agents' start-up on Ray)."""
-    from evogait.training import train
+    from evogait.learn.training import train
 
     config = make_run_config(2, "flat", 0, "bench-parallel", agents=agents)
     with tempfile.TemporaryDirectory() as root:

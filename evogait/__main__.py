@@ -6,7 +6,7 @@ import argparse
 import json
 import sys
 
-from .experiments import (
+from evogait.learn.config import (
     ALGORITHMS,
     GROUPS,
     MAX_AGENTS,
@@ -15,7 +15,7 @@ from .experiments import (
     PROFILES,
     SELECTION_RULES,
 )
-from .terrain import CATALOGUE, DEFAULT_H_READING, H_READINGS
+from evogait.sim.terrain import CATALOGUE, DEFAULT_H_READING, H_READINGS
 
 
 def _bounded(kind, low, high, what):
@@ -80,7 +80,7 @@ def _add_run_arguments(p: argparse.ArgumentParser, pushes_help: str) -> None:
 
 
 def _config(args: argparse.Namespace):
-    from .experiments import make_run_config
+    from evogait.learn.config import make_run_config
 
     return make_run_config(
         args.group,
@@ -188,12 +188,12 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         if args.command == "train":
-            from .training import train
+            from evogait.learn.training import train
 
             folder = train(_config(args), root=args.results, fitness_workers=args.fitness_workers)
             print(json.dumps(folder.summary(), indent=2))
         elif args.command == "reproduce":
-            from .pipeline import reproduce
+            from evogait.study.pipeline import reproduce
 
             reproduce(
                 args.profile,
@@ -205,7 +205,7 @@ def main(argv: list[str] | None = None) -> int:
                 args.address,
             )
         elif args.command == "claims":
-            from .analysis import claims_table
+            from evogait.study.claims import claims_table
 
             table = claims_table(args.profile, args.seeds, args.results)
             for row in table.itertuples():
@@ -213,7 +213,7 @@ def main(argv: list[str] | None = None) -> int:
                 if isinstance(row.ours, str):
                     print(f"{'':<40}   ours: {row.ours}")
         elif args.command == "report":
-            from .report import build_report
+            from evogait.study.report import build_report
 
             try:
                 print(build_report(args.results, args.profile))
@@ -221,12 +221,12 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"error: {e}", file=sys.stderr)
                 return 2
         elif args.command == "runs":
-            from .store import list_runs
+            from evogait.store import list_runs
 
             runs = list_runs(args.results)
             print(runs.to_string(index=False) if len(runs) else "no runs in the store")
         else:
-            from .evaluation import (
+            from evogait.study.evaluation import (
                 WalkingTestSettings,
                 walking_folder,
                 walking_record,

@@ -1,7 +1,7 @@
 """What the paper reports, as data: its numbers (with section, figure or table) and its claims.
 
 Each ``Claim`` names what is compared, on which runs, and the paper's value; ``kind`` selects
-the one function of ``evogait.analysis`` that judges every claim of that kind. The verdict rules
+the one function of ``study.claims`` that judges every claim of that kind. The verdict rules
 are stated in ``docs/claims.md``. Nothing here computes anything: change a claim here, and the
 claims table, its tests and the report follow.
 """
@@ -9,8 +9,6 @@ claims table, its tests and the report follow.
 from __future__ import annotations
 
 from dataclasses import dataclass
-
-from .experiments import FIG5_TERRAINS
 
 # -- numbers ---------------------------------------------------------------------------------
 OBSERVATION_GAIN = 0.67
@@ -22,7 +20,8 @@ TABLE5_REWARDS = {"sac": 559.15, "ddpg": 291.6, "td3": 7.11}
 AVERAGE_SPEEDS_M_S = {0.5: 0.59, 1.5: 1.64, 2.5: 2.49}
 """§4.6, Fig. 6(c): average speed after training at each desired speed [m/s]."""
 WALKING_WINDOW_S = 6.0
-"""§4.6, Figs. 6-9: walking is measured over 6 s (300 steps) from the standing pose."""
+"""§4.6, Fig. 6, Fig. 7, Fig. 8, Fig. 9: walking is measured over 6 s (300 steps) from the
+standing pose."""
 PARALLEL_AGENTS = 10
 PARALLEL_WALL_TIME_H = {
     "flat": (8 + 35 / 60, 4 + 26 / 60),
@@ -34,9 +33,19 @@ FIG7_TIMELINE_S = {"slope": (0.6, 1.8), "slope_to_stairs": (1.8, 2.4), "descent"
 FIG11_STEPS = 200_000
 """Fig. 11: the reward constituents are taken from the first 200,000 training steps."""
 
+FIG5_TERRAINS = (
+    "flat",
+    "slope_15",
+    "slope_20",
+    "up_downslope",
+    "up_downstairs",
+    "upslope_downstairs",
+    "upstairs_downslope",
+)
+"""The terrains of Fig. 5(a): basic slopes and the combined terrains of Fig. 4(b)."""
 COMPLEX_TERRAINS = tuple(t for t in FIG5_TERRAINS if t != "flat")
 UPSTAIRS_TERRAINS = ("up_downstairs", "upstairs_downslope")
-"""The Fig. 5 terrains with an ascent of stairs (Figs. 8-9: "going up the stairs")."""
+"""The Fig. 5 terrains with an ascent of stairs (Fig. 8 and Fig. 9: "going up the stairs")."""
 
 CLAIM_KINDS = (
     "reward_gain",
@@ -53,7 +62,7 @@ CLAIM_KINDS = (
     "parallel_speedup",
     "reward_constituents",
 )
-"""The kinds of claim; ``evogait.analysis.JUDGES`` holds one judging function per kind."""
+"""The kinds of claim; ``study.claims.JUDGES`` holds one judging function per kind."""
 
 
 @dataclass(frozen=True)
@@ -271,7 +280,7 @@ CLAIMS: tuple[Claim, ...] = (
     Claim(
         "upstairs_costliest",
         "Upstairs is the costliest terrain (power and WSM)",
-        "§4.6, Figs. 8-9",
+        "§4.6, Fig. 8 and Fig. 9",
         "power and WSM largest going upstairs",
         "costliest_terrain",
         terrains=FIG5_TERRAINS,

@@ -7,9 +7,9 @@ import matplotlib
 import matplotlib.pyplot as plt
 import pytest
 
-from evogait.env import EnvConfig, QuadrupedEnv
-from evogait.experiments import make_run_config
-from evogait.training import train
+from evogait.learn.config import make_run_config
+from evogait.learn.training import train
+from evogait.sim.env import EnvConfig, QuadrupedEnv
 
 
 @pytest.fixture

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from evogait.experiments import RunConfig
+from evogait.learn.config import RunConfig
 
 REPO = Path(__file__).resolve().parents[1]
 COMPLETE_RUN_FILES = {

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from evogait.cpg import (
+from evogait.gait.cpg import (
     TROT_PHASE_OFFSETS_RAD,
     HopfOscillator,
     HopfParams,

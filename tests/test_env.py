@@ -6,9 +6,9 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import evogait  # noqa: F401  (registers the environment)
-from evogait.env import OBSERVATION_LAYOUT, EnvConfig, QuadrupedEnv, StandingReference
-from evogait.rewards import RewardWeights
-from evogait.robot import GO1
+from evogait.sim.env import OBSERVATION_LAYOUT, EnvConfig, QuadrupedEnv, StandingReference
+from evogait.sim.rewards import RewardWeights
+from evogait.sim.robot import GO1
 
 
 def test_gym_make_takes_config_fields_as_keywords():

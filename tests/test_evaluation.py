@@ -1,4 +1,4 @@
-"""§4.6's measures (Eq. 12 power, WSM, speed), stored-run evaluation, the gait video, and the
+"""§4.6's measures (Eq. (12) power, WSM, speed), stored-run evaluation, the gait video, and the
 walking notebooks against a store of smoke runs."""
 
 import json
@@ -11,24 +11,22 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from evogait import evaluation
 from evogait.__main__ import main
-from evogait.evaluation import (
+from evogait.learn.config import make_run_config
+from evogait.learn.training import train
+from evogait.sim.measures import (
     average_forward_speed,
-    evaluate_run,
     features_passed,
     foot_positions_in_hip_frames,
     power_w,
-    record_video,
     walking_measures,
-    walking_test,
     wide_stability_margin_m,
 )
-from evogait.experiments import make_run_config
-from evogait.robot import GO1
+from evogait.sim.robot import GO1
+from evogait.sim.terrain import get_terrain
 from evogait.store import CorruptRunError, RunFolder
-from evogait.terrain import get_terrain
-from evogait.training import train
+from evogait.study import evaluation
+from evogait.study.evaluation import evaluate_run, record_video, walking_test
 
 # legs FR, FL, RR, RL: a 0.4 m × 0.2 m rectangle centred on the origin
 SQUARE = np.array([[0.2, -0.1], [0.2, 0.1], [-0.2, -0.1], [-0.2, 0.1]])

@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from evogait.evolution import (
+from evogait.gait.evolution import (
     GAConfig,
     GeneticAlgorithm,
     NormalUpdate,

@@ -8,8 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from evogait.env import EnvConfig
-from evogait.experiments import (
+from evogait.gait.reference import ReferenceConfig, ReferenceGenerator
+from evogait.gait.trajectory import TrajectoryParams, initial_markers, leg_ik, max_foot_lift_m
+from evogait.learn.config import (
     PROFILES,
     SETUP_VERSION,
     RunConfig,
@@ -17,9 +18,8 @@ from evogait.experiments import (
     make_run_config,
     marker_offset_bounds,
 )
-from evogait.reference import ReferenceConfig, ReferenceGenerator
-from evogait.robot import GO1
-from evogait.trajectory import TrajectoryParams, initial_markers, leg_ik, max_foot_lift_m
+from evogait.sim.env import EnvConfig
+from evogait.sim.robot import GO1
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -163,7 +163,7 @@ def test_h_read_as_a_flight_is_a_named_setting_of_the_run():
     assert flight.to_dict()["h_reading"] == flight.env.h_reading == "flight"
     assert "-hflight-s0-quick-" in flight.run_id and flight.run_id != riser.run_id
     assert RunConfig.from_dict(flight.to_dict()) == flight
-    from evogait.terrain import get_terrain
+    from evogait.sim.terrain import get_terrain
 
     up = get_terrain("up_downstairs", "flight")
     first = up.features()[0].x_start_m

@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from evogait.env import StandingReference
-from evogait.fitness import run_episode
-from evogait.rewards import RewardWeights
-from evogait.robot import GO1
+from evogait.learn.fitness import run_episode
+from evogait.sim.env import StandingReference
+from evogait.sim.rewards import RewardWeights
+from evogait.sim.robot import GO1
 
 STEPS = 150
 

@@ -29,3 +29,19 @@ def test_notebook_has_one_literal_parameters_cell(notebook):
     for statement in tree.body:
         assert isinstance(statement, ast.Assign), ast.unparse(statement)
         ast.literal_eval(statement.value)  # raises ValueError for anything but a literal
+
+
+@pytest.mark.parametrize("notebook", NOTEBOOKS, ids=_ids(NOTEBOOKS))
+def test_notebook_only_calls_and_shows(notebook):
+    """No cell defines a function, a lambda or a class: what a notebook draws or computes lives
+    in the library, where it is tested."""
+    nb = nbformat.read(notebook, as_version=4)
+    for cell in nb.cells:
+        if cell.cell_type != "code":
+            continue
+        defined = [
+            type(node).__name__
+            for node in ast.walk(ast.parse(cell.source))
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda, ast.ClassDef))
+        ]
+        assert not defined, f"{notebook.name}, cell {cell.get('id')}: defines {defined}"

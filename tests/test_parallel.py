@@ -1,4 +1,4 @@
-"""§4.7's parallel agents (``evogait.parallel``) under the smoke profile: one agent is the
+"""§4.7's parallel agents (``evogait.learn.parallel``) under the smoke profile: one agent is the
 single-process run, two share the run's steps and stay one network, a killed run resumes."""
 
 import json
@@ -13,10 +13,10 @@ import time
 import pytest
 import torch
 
-from evogait.experiments import make_run_config
-from evogait.parallel import train_agents
+from evogait.learn.config import make_run_config
+from evogait.learn.parallel import train_agents
+from evogait.learn.training import train
 from evogait.store import CorruptRunError, RunFolder, RunLockedError, list_runs
-from evogait.training import train
 
 
 def _same_run(a: RunFolder, b: RunFolder) -> None:
@@ -69,7 +69,7 @@ def test_agents_sharing_the_fitness_episodes_compute_what_the_lead_alone_does(tm
 
 AGENT_AVERAGING = """
 import sys, torch
-from evogait.parallel import GlooTeam
+from evogait.learn.parallel import GlooTeam
 address, rank, node, name, out = sys.argv[1], int(sys.argv[2]), *sys.argv[3:]
 team = GlooTeam(address, rank, 2, node, name)
 groups = [[torch.nn.Parameter(torch.zeros(3, 4)), torch.nn.Parameter(torch.zeros(4))],

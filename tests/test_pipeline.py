@@ -1,14 +1,16 @@
 """`make reproduce`: the grid through papermill, skipping complete runs, clear errors."""
 
+import shutil
 import subprocess
 import sys
 
 import pytest
 
-from evogait import pipeline
-from evogait.experiments import make_run_config, study_grid
-from evogait.pipeline import reproduce
+from evogait.learn.config import make_run_config
 from evogait.store import REPO_ROOT, RunFolder
+from evogait.study import pipeline
+from evogait.study.experiments import study_grid
+from evogait.study.pipeline import reproduce
 
 
 def test_grid_covers_the_papers_comparisons():
@@ -85,6 +87,16 @@ def test_analysis_notebooks_render_again_only_when_their_inputs_change(
     reproduce("smoke", (0,), tmp_path, only=["g0-flat"])  # a new complete run in the store
     assert "rendering 12_table5_algorithms.ipynb" in capsys.readouterr().out
     assert output.stat().st_mtime_ns != stamp
+    # a change of the library's code in a subpackage
+    library = tmp_path / "library"
+    shutil.copytree(pipeline.LIBRARY, library, ignore=shutil.ignore_patterns("__pycache__"))
+    monkeypatch.setattr(pipeline, "LIBRARY", library)
+    reproduce("smoke", (0,), tmp_path, only=["g0-flat"])
+    assert "its inputs are unchanged, not re-rendered" in capsys.readouterr().out
+    terrain = library / "sim" / "terrain.py"
+    terrain.write_text(terrain.read_text() + "\n# a change\n")
+    reproduce("smoke", (0,), tmp_path, only=["g0-flat"])
+    assert "rendering 12_table5_algorithms.ipynb" in capsys.readouterr().out
 
 
 def test_paths_inside_the_repository_are_passed_relative(tmp_path):
@@ -99,7 +111,7 @@ def test_the_training_notebook_takes_every_parameter_of_a_run():
     which resolves the same id from them."""
     import papermill
 
-    from evogait.pipeline import NOTEBOOKS, TRAINING_NOTEBOOK, run_parameters
+    from evogait.study.pipeline import NOTEBOOKS, TRAINING_NOTEBOOK, run_parameters
 
     declared = papermill.inspect_notebook(str(NOTEBOOKS / TRAINING_NOTEBOOK))
     config = make_run_config(1, "up_downstairs", 0, "smoke", h_reading="flight")

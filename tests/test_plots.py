@@ -1,13 +1,14 @@
-"""The figure panels of ``evogait.plots`` draw what they promise; ``save_figure`` writes files."""
+"""The figure panels of ``study.plots`` draw what they promise; ``save_figure`` writes files."""
 
 import matplotlib.pyplot as plt
 import numpy as np
+import pandas as pd
 import pytest
 from matplotlib.axes import Axes
 
-from evogait import plots
-from evogait.reference import ReferenceGenerator
-from evogait.robot import GO1, NUM_JOINTS
+from evogait.gait.reference import ReferenceGenerator
+from evogait.sim.robot import GO1, NUM_JOINTS
+from evogait.study import plots
 
 pytestmark = pytest.mark.usefixtures("close_figures")
 
@@ -91,7 +92,7 @@ def test_save_figure_defaults_to_results_figures(tmp_path, monkeypatch, referenc
 def test_episode_ends_stack_by_reason_and_mark_the_risers():
     import pandas as pd
 
-    from evogait.terrain import get_terrain
+    from evogait.sim.terrain import get_terrain
 
     episodes = pd.DataFrame(
         {
@@ -130,3 +131,60 @@ def test_aggregates_draw_every_metric_and_a_profile_per_group():
     assert [line.get_label() for line in right.lines] == ["group 1", "group 2"]
     profile_2 = right.lines[1].get_ydata()
     assert profile_2[0] == 1.0 and profile_2[-1] == 0.0  # all runs above τ = 0, none above 1
+
+
+def _curve(steps, mean, seeds=3):
+    return pd.DataFrame(
+        {"step": steps, "mean": mean, "low": np.asarray(mean) - 1, "high": np.asarray(mean) + 1}
+    ).assign(seeds=seeds)
+
+
+def test_group_comparison_draws_a_column_per_terrain_and_names_missing_groups():
+    steps = [10.0, 20.0, 30.0]
+    curves = {
+        "flat": {1: _curve(steps, [1, 2, 3]), 2: _curve(steps, [2, 4, 6])},
+        "slope_15": {1: _curve(steps, [0, 1, 1])},
+        "up_downstairs": {},
+    }
+    fig = plots.plot_group_comparison(curves, (1, 2), "Fig. 5(c)")
+    flat, slope, stairs = fig.axes
+    assert [ax.get_title() for ax in fig.axes] == list(curves)
+    assert [line.get_label() for line in flat.lines] == ["group 1", "group 2"]
+    np.testing.assert_allclose(flat.lines[1].get_ydata(), [2, 4, 6])
+    assert len(flat.collections) == 2  # a band per group over its seeds
+    assert any("not yet run: group 2" in t.get_text() for t in slope.texts)
+    assert not stairs.axison and "group 1" in stairs.texts[0].get_text()
+    assert fig.get_suptitle() == "Fig. 5(c)"
+
+
+def test_training_returns_draw_every_episode_and_every_term():
+    episodes = pd.DataFrame(
+        {
+            "end_step": [100, 200, 300],
+            "return": [1.0, 3.0, 5.0],
+            "reward_velocity": [2.0, 4.0, 6.0],
+            "reward_energy": [-1.0, -1.0, -1.0],
+        }
+    )
+    left, right = plots.plot_training_returns(episodes, window=2)
+    points, mean = left.lines
+    np.testing.assert_allclose(points.get_ydata(), [1, 3, 5])
+    np.testing.assert_allclose(mean.get_ydata(), [1, 2, 4])  # trailing mean over 2 episodes
+    assert [line.get_label() for line in right.lines] == ["velocity", "energy"]
+    np.testing.assert_allclose(right.lines[0].get_ydata(), [2, 3, 5])
+
+
+def test_update_fitness_draws_each_phase_at_its_update_step():
+    candidates = pd.DataFrame(
+        {
+            "step": [5, 5, 5, 5, 30],
+            "phase": ["baseline", "search", "search", "reevaluation", "search"],
+            "fitness": [1.0, 2.0, 3.0, 2.5, 4.0],
+        }
+    )
+    ax = plots.plot_update_fitness(candidates)
+    drawn = {line.get_label(): line for line in ax.lines}
+    assert set(drawn) == {"search", "baseline", "reevaluation"}
+    np.testing.assert_allclose(drawn["search"].get_xdata(), [5, 5, 30])
+    np.testing.assert_allclose(drawn["search"].get_ydata(), [2, 3, 4])
+    np.testing.assert_allclose(drawn["reevaluation"].get_ydata(), [2.5])

@@ -1,4 +1,5 @@
-"""The §4.6 panels of ``evogait.plots`` (Figs. 6-9) draw what they promise from traces."""
+"""The §4.6 panels of ``study.plots`` (Fig. 6, Fig. 7, Fig. 8, Fig. 9) draw what they promise from
+traces."""
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -6,9 +7,9 @@ import pytest
 from matplotlib.axes import Axes
 from matplotlib.colors import to_rgb
 
-from evogait import plots
-from evogait.reference import ReferenceGenerator
-from evogait.robot import GO1
+from evogait.gait.reference import ReferenceGenerator
+from evogait.sim.robot import GO1
+from evogait.study import plots
 
 pytestmark = pytest.mark.usefixtures("close_figures")
 

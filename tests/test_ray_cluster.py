@@ -8,7 +8,7 @@ import sys
 
 from ray.cluster_utils import Cluster
 
-from evogait.experiments import make_run_config
+from evogait.learn.config import make_run_config
 from evogait.store import RunFolder
 
 NODE = {"num_cpus": 1, "object_store_memory": 100 * 1024**2}

@@ -1,13 +1,14 @@
-"""RBFN of Eq. (7)-(9): centres, fit of the marker curve, its output on the oscillator."""
+"""The RBFN of Eq. (7), Eq. (8) and Eq. (9): its centres, its fit of the marker curve, its output
+on the oscillator."""
 
 import math
 
 import numpy as np
 import pytest
 
-from evogait.cpg import HopfOscillator, HopfParams, limit_cycle_point
-from evogait.rbfn import RBFNetwork, RBFNParams
-from evogait.trajectory import initial_markers, sample
+from evogait.gait.cpg import HopfOscillator, HopfParams, limit_cycle_point
+from evogait.gait.rbfn import RBFNetwork, RBFNParams
+from evogait.gait.trajectory import initial_markers, sample
 
 FIT_TOLERANCE_M = 0.005
 HOPF = HopfParams()

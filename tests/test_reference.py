@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from evogait.cpg import GAIT_PERIOD_S
-from evogait.reference import NUM_MARKER_PARAMETERS, ReferenceConfig, ReferenceGenerator
-from evogait.robot import A1, GO1, GO1_JOINT_LIMITS_RAD
-from evogait.trajectory import initial_markers
+from evogait.gait.cpg import GAIT_PERIOD_S
+from evogait.gait.reference import NUM_MARKER_PARAMETERS, ReferenceConfig, ReferenceGenerator
+from evogait.gait.trajectory import initial_markers
+from evogait.sim.robot import A1, GO1, GO1_JOINT_LIMITS_RAD
 
 PERIOD_S = GAIT_PERIOD_S
 

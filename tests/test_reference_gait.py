@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from evogait.reference import ReferenceGenerator
-from evogait.robot import get_robot
+from evogait.gait.reference import ReferenceGenerator
+from evogait.sim.robot import get_robot
 
 
 @pytest.mark.parametrize("robot", ["go1", pytest.param("a1", marks=pytest.mark.slow)])

@@ -1,4 +1,4 @@
-"""``evogait.report``: the static site of a hand-made store, in headless Chromium and without."""
+"""``study.report``: the static site of a hand-made store, in headless Chromium and without."""
 
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ import pytest
 from PIL import Image
 
 from evogait.__main__ import main
-from evogait.report import NOTHING_YET, build_report
+from evogait.study.report import NOTHING_YET, build_report
 
 CHROMIUM = Path("/usr/bin/chromium")
 CHROMEDRIVER = Path("/usr/bin/chromedriver")

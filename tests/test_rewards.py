@@ -6,7 +6,7 @@ from dataclasses import fields
 import numpy as np
 import pytest
 
-from evogait import rewards as R
+from evogait.sim import rewards as R
 
 
 def test_every_weight_has_a_term_and_every_term_a_weight():

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from evogait.env import connect_direct
-from evogait.robot import A1, GO1, get_robot
+from evogait.sim.env import connect_direct
+from evogait.sim.robot import A1, GO1, get_robot
 
 
 def _load(spec):

@@ -10,7 +10,7 @@ from gymnasium import spaces
 from stable_baselines3 import SAC
 from stable_baselines3.common.vec_env import DummyVecEnv
 
-from evogait.sac import FastSAC, FusedAdam
+from evogait.learn.sac import FastSAC, FusedAdam
 
 UPDATES = 200
 TOLERANCE = dict(rtol=1e-4, atol=5e-5)

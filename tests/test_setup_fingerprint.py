@@ -1,6 +1,6 @@
 """The set-up's fingerprint: a fixed tiny training (group 2, flat, smoke, seed 0) pinned by a
 hash of everything it produces (episodes, candidates, references, final weights). A code change
-that alters it alters what every run computes: it must raise ``experiments.SETUP_VERSION``
+that alters it alters what every run computes: it must raise ``config.SETUP_VERSION``
 (which enters every run id, so runs of two set-ups never share an id or a table) and pin the new
 fingerprint in ``tests/data/setup_fingerprint.json``.
 
@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from evogait.experiments import SETUP_VERSION
+from evogait.learn.config import SETUP_VERSION
 
 PINNED = Path(__file__).parent / "data" / "setup_fingerprint.json"
 GENERIC_KERNELS = {
@@ -28,8 +28,8 @@ GENERIC_KERNELS = {
 
 _TRAIN_AND_HASH = """
 import hashlib, sys, torch
-from evogait.experiments import make_run_config
-from evogait.training import train
+from evogait.learn.config import make_run_config
+from evogait.learn.training import train
 folder = train(make_run_config(2, "flat", 0, "smoke"), root=sys.argv[1], progress=False)
 digest = hashlib.sha256()
 for name in ("episodes.csv", "candidates.csv", "references.json", "reference.json"):
@@ -71,7 +71,7 @@ def test_the_set_up_computes_what_its_version_pins(tmp_path):
         pytest.skip(f"no fingerprint pinned for {kind} processors yet; pin {fingerprint}")
     assert fingerprint == pinned["fingerprints"][kind], (
         "the tiny training computes something else than set-up "
-        f"{SETUP_VERSION} did: raise experiments.SETUP_VERSION and pin {kind}: {fingerprint} "
+        f"{SETUP_VERSION} did: raise config.SETUP_VERSION and pin {kind}: {fingerprint} "
         "(or undo the change)"
     )
     assert setup_fingerprint(tmp_path / "again") == fingerprint  # and it is repeatable

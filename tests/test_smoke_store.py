@@ -12,8 +12,9 @@ import pandas as pd
 import pytest
 from PIL import Image
 
-from evogait import evaluation
-from evogait.experiments import FIG5_TERRAINS, make_run_config
+from evogait.learn.config import make_run_config
+from evogait.paper import FIG5_TERRAINS
+from evogait.study import evaluation
 
 STORE = os.environ.get("EVOGAIT_SMOKE_STORE")
 pytestmark = pytest.mark.skipif(not STORE, reason="needs EVOGAIT_SMOKE_STORE (make test sets it)")

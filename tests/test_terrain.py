@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from evogait.env import connect_direct
-from evogait.terrain import CATALOGUE, L0_M, L1_M, L2_M, STEP_RISE_M, get_terrain
+from evogait.sim.env import connect_direct
+from evogait.sim.terrain import CATALOGUE, L0_M, L1_M, L2_M, STEP_RISE_M, get_terrain
 
 
 def test_flat_is_zero_everywhere():

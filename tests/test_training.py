@@ -13,9 +13,10 @@ import pandas as pd
 import pytest
 import torch
 
-from evogait.experiments import GROUPS, PROFILES, make_run_config
+from evogait.learn.config import GROUPS, PROFILES, make_run_config
+from evogait.learn.trainer import Trainer, UpdatePlan
+from evogait.learn.training import train
 from evogait.store import CorruptRunError, RunFolder, RunLockedError, list_runs
-from evogait.training import Trainer, UpdatePlan, train
 
 
 @pytest.mark.parametrize("group", sorted(GROUPS))
@@ -83,7 +84,8 @@ def test_a_killed_run_resumes_and_matches_an_uninterrupted_one(tmp_path):
     reference = train(config, root=tmp_path / "whole", progress=False)
     root = tmp_path / "killed"
     script = (
-        "from evogait.experiments import make_run_config; from evogait.training import train; "
+        "from evogait.learn.config import make_run_config; "
+        "from evogait.learn.training import train; "
         f"train(make_run_config(2, 'flat', 1, 'smoke'), root={str(root)!r}, progress=False)"
     )
     proc = subprocess.Popen(
@@ -103,7 +105,7 @@ def test_a_killed_run_resumes_and_matches_an_uninterrupted_one(tmp_path):
     assert resumed.summary()["replay_buffer_size"] == reference.summary()["replay_buffer_size"]
     sessions = resumed.provenance()["sessions"]
     assert [s["from_step"] for s in sessions] == [0, killed_at]
-    assert {s["learner"] for s in sessions} == {"evogait.sac.FastSAC"}
+    assert {s["learner"] for s in sessions} == {"sac"}
 
 
 def test_a_lock_lent_by_an_exited_process_says_who_still_holds_it(tmp_path):

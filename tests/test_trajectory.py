@@ -3,9 +3,8 @@
 import numpy as np
 import pytest
 
-from evogait.cpg import GAIT_PERIOD_S
-from evogait.robot import A1, GO1
-from evogait.trajectory import (
+from evogait.gait.cpg import GAIT_PERIOD_S
+from evogait.gait.trajectory import (
     MARKER_PHASES,
     STANCE_WINDOW,
     TrajectoryParams,
@@ -16,6 +15,7 @@ from evogait.trajectory import (
     nominal_foot_position,
     sample,
 )
+from evogait.sim.robot import A1, GO1
 
 GEOMETRIES = [GO1.legs, A1.legs]
 

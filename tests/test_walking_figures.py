@@ -3,9 +3,9 @@
 import matplotlib.pyplot as plt
 import pytest
 
-from evogait import plots
-from evogait.experiments import make_run_config
-from evogait.walking_figures import WalkingFigures
+from evogait.learn.config import make_run_config
+from evogait.study import plots
+from evogait.study.walking_figures import WalkingFigures
 
 pytestmark = pytest.mark.usefixtures("close_figures")
 

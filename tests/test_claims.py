@@ -1,58 +1,22 @@
-"""Study-level analysis: final reward, success, bootstrap intervals, the claims table."""
+"""``study.claims``: one judge per kind of claim on hand-made tables, the aggregates beside the
+claims, and the claims table of a store."""
 
 import numpy as np
 import pandas as pd
 import pytest
 
-from evogait import analysis, paper
-from evogait.analysis import Part, StudyData
-from evogait.experiments import FIG5_TERRAINS, make_run_config
+from evogait import paper
+from evogait.learn.config import make_run_config
+from evogait.learn.training import train
+from evogait.paper import FIG5_TERRAINS
 from evogait.store import RunFolder
-from evogait.training import train
-
-
-def test_bootstrap_interval_brackets_the_mean():
-    values = np.random.default_rng(0).normal(10.0, 1.0, 50)
-    low, high = analysis.mean_interval(values)
-    assert low < values.mean() < high and high - low < 1.0
-    assert np.isnan(analysis.mean_interval(np.array([1.0, 2.0]))).all()  # below MIN_SEEDS
-    assert analysis.mean_interval([3.0, 3.0, 3.0]) == (3.0, 3.0)
-    low, high = analysis.difference_interval([5.0, 6.0, 7.0, 6.5], [1.0, 2.0, 1.5])
-    assert 3.0 < low < 4.9 < high
-
-
-def test_final_window_keeps_late_uncut_episodes():
-    episodes = pd.DataFrame(
-        {
-            "end_step": [100, 850, 900, 1000],
-            "termination_reason": ["timeout", "cut", "fall", "timeout"],
-            "return": [1.0, 2.0, 3.0, 4.0],
-        }
-    )
-    window = analysis.final_window(episodes, total_steps=1000)
-    assert list(window["return"]) == [3.0, 4.0]
-
-
-def test_fig11_reads_the_first_fifth_of_the_steps():
-    """Fig. 11's data are "the first 200,000 training steps" of 1M: 30,000 of a quick run."""
-    config = make_run_config(2, "flat", 0, "quick")
-    assert analysis.fig11_steps(config) == 30_000
-    episodes = pd.DataFrame(
-        {
-            "end_step": [1_000, 29_000, 31_000, 150_000],
-            "reward_velocity": [0.0, 1.0, 5.0, 5.0],
-            "reward_unexpected_contact": [-3.0, -1.0, 0.0, 0.0],
-        }
-    )
-    shares = analysis._constituent_shares(episodes, analysis.fig11_steps(config), bins=2)
-    assert list(shares.index) == [7_500, 22_500]
-    assert shares.loc[7_500].to_dict() == {"velocity": 0.0, "unexpected_contact": 1.0}
-    assert shares.loc[22_500].to_dict() == {"velocity": 0.5, "unexpected_contact": 0.5}
+from evogait.study import claims, data
+from evogait.study.data import StudyData
 
 
 def test_claims_on_an_empty_store_are_not_yet_run(tmp_path):
-    table = analysis.claims_table("quick", [0], tmp_path)
-    flight = analysis.h_reading_claims()
+    table = claims.claims_table("quick", [0], tmp_path)
+    flight = claims.h_reading_claims()
     assert len(table) == len(paper.CLAIMS) + len(flight)
     assert {c.key for c in flight} == {
         "reference_gain_everywhere_hflight",
@@ -72,17 +36,17 @@ def test_claims_on_an_empty_store_are_not_yet_run(tmp_path):
 def test_claims_from_smoke_runs_are_labelled_not_a_result(tmp_path):
     for group in (1, 2):
         train(make_run_config(group, "flat", 0, "smoke"), root=tmp_path, progress=False)
-    table = analysis.claims_table("smoke", [0], tmp_path)
+    table = claims.claims_table("smoke", [0], tmp_path)
     row = table.set_index("key").loc["reference_gain_flat"]
     assert row["ours"] is not None and row["verdict"] == "smoke profile: not a result"
     episodes = RunFolder(tmp_path, make_run_config(2, "flat", 0, "smoke").run_id).episodes()
     late = episodes[(episodes["end_step"] > 0.8 * 300) & (episodes["termination_reason"] != "cut")]
     expected = late["return"].mean()  # interpretation 38, computed here from the episodes
-    assert analysis.final_reward(make_run_config(2, "flat", 0, "smoke"), tmp_path) == pytest.approx(
+    assert data.final_reward(make_run_config(2, "flat", 0, "smoke"), tmp_path) == pytest.approx(
         expected
     )
     assert f"{expected:.1f}" in row["ours"]
-    assert analysis.final_reward(make_run_config(0, "flat", 0, "smoke"), tmp_path) is None
+    assert data.final_reward(make_run_config(0, "flat", 0, "smoke"), tmp_path) is None
 
 
 # -- verdict rules on hand-made tables (docs/claims.md) ----------------------------------------
@@ -106,7 +70,7 @@ def _run(group, terrain, seed, **values):
 
 def _judge(key, runs=(), walks=(), parallel=None):
     data = StudyData("quick", pd.DataFrame(list(runs)), pd.DataFrame(list(walks)), parallel or {})
-    return analysis.judge(paper.claim(key), data)
+    return claims.judge(paper.claim(key), data)
 
 
 def _rewards(key_groups, terrain, new, old, **extra):
@@ -114,47 +78,6 @@ def _rewards(key_groups, terrain, new, old, **extra):
     return [_run(g_new, terrain, s, final_reward=v, **extra) for s, v in enumerate(new)] + [
         _run(g_old, terrain, s, final_reward=v, **extra) for s, v in enumerate(old)
     ]
-
-
-@pytest.mark.parametrize(
-    ("parts", "verdict"),
-    [
-        ([Part("a", "holds", "x", 3), Part("b", "holds", "y", 5)], "reproduced"),
-        ([Part("a", "opposite", "x", 3)], "contradicted"),
-        ([Part("a", "holds", "x", 3), Part("b", "opposite", "y", 3)], "partly"),
-        ([Part("a", "short", "x", 3), Part("b", "none", "y", 3)], "partly"),
-        ([Part("a", "none", "x", 3), Part("b", "opposite", "y", 3)], "not reproduced"),
-        ([Part("a", "holds", "x", 3), Part("b", None)], "incomplete: 1 of 2 parts not yet run"),
-        ([Part("a", None), Part("b", None)], "not yet run"),
-        ([Part("a", None, "group 2 not yet run")], "incomplete: 1 of 1 parts not yet run"),
-        ([Part("a", "holds", "x", 1)], "reproduced (1 seed: indicative)"),
-        (
-            [Part("a", "holds", "x", 2), Part("b", "holds", "y", 5)],
-            "reproduced (2 seeds: indicative)",
-        ),
-    ],
-)
-def test_verdict_from_the_parts_of_a_claim(parts, verdict):
-    assert analysis.verdict(parts) == verdict
-
-
-@pytest.mark.parametrize(
-    ("differences", "outcome"),
-    [
-        ([0.20, 0.22, 0.18, 0.21], "holds"),
-        ([0.02, 0.03, 0.025, 0.02], "short"),  # significant but below MIN_EFFECT
-        ([0.30, -0.25, 0.10, -0.05], "none"),  # positive mean, interval across 0: chance
-        ([-0.20, -0.22, -0.18], "opposite"),
-        ([0.0, 0.01, -0.02, 0.0], "none"),
-        ([0.20], "holds"),  # one seed: the mean alone
-        ([-0.06], "opposite"),
-        ([0.03], "none"),
-    ],
-)
-def test_paired_comparison_needs_an_interval_above_zero_and_the_minimum_effect(
-    differences, outcome
-):
-    assert analysis.compare(differences, analysis.MIN_EFFECT)[0] == outcome
 
 
 @pytest.mark.parametrize(
@@ -466,7 +389,7 @@ def test_reward_constituents_over_seeds(early, verdict):
 
 
 def test_every_kind_of_claim_has_a_judge_and_every_claim_a_known_kind():
-    assert set(analysis.JUDGES) == set(paper.CLAIM_KINDS)
+    assert set(claims.JUDGES) == set(paper.CLAIM_KINDS)
     assert len({c.key for c in paper.CLAIMS}) == len(paper.CLAIMS)
     with pytest.raises(ValueError, match="unknown kind"):
         paper.Claim("x", "x", "x", "x", "guess")
@@ -479,36 +402,9 @@ def test_the_claims_command_prints_every_claim_and_writes_nothing(tmp_path, caps
 
     assert main(["claims", "--profile", "quick", "--results", str(tmp_path)]) == 0
     lines = capsys.readouterr().out.splitlines()
-    assert len(lines) == len(paper.CLAIMS) + len(analysis.h_reading_claims())
+    assert len(lines) == len(paper.CLAIMS) + len(claims.h_reading_claims())
     assert all(line.startswith("not yet run") for line in lines)
     assert list(tmp_path.iterdir()) == []
-
-
-def test_interquartile_mean_and_probability_of_improvement_on_literal_scores():
-    scores = np.array([[0.0, 1.0], [2.0, 3.0], [4.0, 100.0], [5.0, 6.0]])  # 4 runs × 2 tasks
-    assert analysis.interquartile_mean(scores) == pytest.approx(np.mean([2, 3, 4, 5]))
-    better, worse = np.array([[0.9, 0.8], [0.7, 0.6]]), np.array([[0.1, 0.2], [0.3, 0.6]])
-    # task 0: every pair better; task 1: 3 of 4 better and one tie (0.6 = 0.6)
-    assert analysis.probability_of_improvement(better, worse) == pytest.approx((1.0 + 3.5 / 4) / 2)
-    assert analysis.probability_of_improvement(worse, better) == pytest.approx(
-        1 - (1.0 + 3.5 / 4) / 2
-    )
-    profile = analysis.performance_profile(better, np.array([0.0, 0.65, 1.0]))
-    assert list(profile) == [1.0, 0.75, 0.0]
-
-
-def test_stratified_bootstrap_keeps_the_tasks_and_brackets_the_estimate():
-    rng = np.random.default_rng(1)
-    scores = rng.normal([0.2, 0.8], 0.05, size=(10, 2))
-    low, high = analysis.stratified_bootstrap_interval(analysis.interquartile_mean, scores)
-    assert low < analysis.interquartile_mean(scores) < high
-    # the tasks are kept: resampled means of task 1 never mix in task 0's runs
-    task_means = []
-    analysis.stratified_bootstrap_interval(
-        lambda s: task_means.append(s[:, 1].mean()) or 0.0, scores, resamples=200
-    )
-    assert min(task_means) > 0.6
-    assert np.isnan(analysis.stratified_bootstrap_interval(np.mean, scores[:2])).all()
 
 
 def test_aggregates_over_the_fig5_terrains_from_a_runs_table():
@@ -520,10 +416,10 @@ def test_aggregates_over_the_fig5_terrains_from_a_runs_table():
     ]
     runs.append(_run(2, "flat", 3, final_reward=90.0, reward_ceiling=100.0))  # seed 3: flat only
     data = StudyData("quick", pd.DataFrame(runs))
-    assert analysis.normalised_scores(data.runs, 2, FIG5_TERRAINS).shape == (3, 7)
-    table = analysis.aggregates(data).set_index(["metric", "groups"])
+    assert claims.normalised_scores(data.runs, 2, FIG5_TERRAINS).shape == (3, 7)
+    table = claims.aggregates(data).set_index(["metric", "groups"])
     assert table.loc[("IQM", "2"), "value"] == pytest.approx(0.5)
     assert table.loc[("P(improvement)", "2 over 1"), "value"] == 1.0
     assert table.loc[("P(improvement)", "5 over 0"), "seeds"] == 3
-    notes = analysis.aggregate_notes(analysis.aggregates(data))
+    notes = claims.aggregate_notes(claims.aggregates(data))
     assert notes["reference_gain_everywhere"].startswith("P(group 2 > group 1) = 1.00")

@@ -1,22 +1,23 @@
 """Algorithm 3: stable-baselines3 SAC learning joint increments on a reference that the genetic
-algorithm (Algorithms 1-2) improves every N_updateRAG steps, both sharing one replay buffer.
+algorithm (Algorithm 1 and Algorithm 2) improves every N_updateRAG steps, both sharing one replay
+buffer.
 
 The two learners are locked in turn. Between reference updates SAC trains on the environment
 with the current reference fixed; at an update the policy is frozen and the optimizer evaluates
 candidate references, each by one episode of N_EC_step steps with the frozen policy (Algorithm
 2), every transition going into SAC's replay buffer. An update starts with one baseline episode
 of the current reference (Algorithm 1, line 4); how it accepts a candidate is the run's
-selection rule (``experiments.UpdateSettings``: the paper's, or paired re-evaluation).
+selection rule (``config.UpdateSettings``: the paper's, or paired re-evaluation).
 
 Resume: the run checkpoints every ``checkpoint_every_steps`` and at every update (policy,
 optimizers, replay buffer, reference, optimizer state, every random generator). Training
 episodes are cut at these boundaries in every run, interrupted or not, so a resumed run computes
 exactly what an uninterrupted one does.
 
-A ``Trainer`` is one agent of a team (``Solo`` here; ``parallel.GlooTeam`` for §4.7's parallel
-agents, each a ``Trainer`` of its own process). Agent 0 leads: it runs the reference optimizer,
-whose fitness episodes the agents evaluate in shares (or the lead alone) and keep in their
-buffers in turn, and it writes the run folder.
+A ``Trainer`` is one agent of a team (``team.Solo`` alone; ``parallel.GlooTeam`` for §4.7's
+parallel agents, each a ``Trainer`` of its own process). Agent 0 leads: it runs the reference
+optimizer, whose fitness episodes the agents evaluate in shares (or the lead alone) and keep in
+their buffers in turn, and it writes the run folder.
 """
 
 from __future__ import annotations
@@ -26,150 +27,37 @@ import json
 import random
 import sys
 import time
-from collections.abc import Iterator
-from contextlib import contextmanager
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Protocol, cast
+from typing import Any, cast
 
 import numpy as np
 import torch
-from stable_baselines3 import DDPG, SAC, TD3
 from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.callbacks import BaseCallback
-from stable_baselines3.common.noise import NormalActionNoise
 from stable_baselines3.common.vec_env import DummyVecEnv
 from tqdm import tqdm
 
-from . import checkpoint
-from .env import EnvConfig, QuadrupedEnv
-from .experiments import RunConfig
-from .fitness import FitnessEpisode, FitnessEvaluator, SharedFitness
-from .reference import ReferenceGenerator
-from .reference_update import ReferenceUpdater
-from .rewards import RewardWeights
-from .robot import get_robot
-from .sac import FastSAC, GradientBuffers
-from .store import (
+from evogait.gait.reference import ReferenceGenerator
+from evogait.learn import checkpoint
+from evogait.learn.config import RunConfig
+from evogait.learn.fitness import FitnessEpisode, FitnessEvaluator, SharedFitness
+from evogait.learn.model import base_reference, fitness_env_config, make_model
+from evogait.learn.reference_update import ReferenceUpdater
+from evogait.learn.sac import FastSAC
+from evogait.learn.team import Solo, Team, agent_seed
+from evogait.sim.env import QuadrupedEnv
+from evogait.sim.rewards import RewardWeights
+from evogait.store import (
     CorruptRunError,
     RunFolder,
-    RunLockedError,
     read_json,
     read_table,
     write_json,
     write_table,
 )
 
-ACTIVATIONS = {"tanh": torch.nn.Tanh, "relu": torch.nn.ReLU}
-Learner = SAC | TD3
-"""The off-policy learners of Table 5 (DDPG is a TD3 in stable-baselines3)."""
-ALGORITHM_CLASSES: dict[str, type[SAC] | type[TD3]] = {"sac": FastSAC, "td3": TD3, "ddpg": DDPG}
 TERM_NAMES = tuple(RewardWeights().as_dict())
-
-
-def base_reference(config: RunConfig) -> ReferenceGenerator:
-    """φ0's generator (v_a = 0) with the run's reference settings for its robot: the fixed
-    reference of groups 0 and 1, the start of the others."""
-    return ReferenceGenerator.for_robot(get_robot(config.env.robot), config.reference)
-
-
-def fitness_env_config(config: RunConfig) -> EnvConfig:
-    """The environment of fitness episodes: the run's, N_EC_step long, and under the ``paired``
-    rule with the seeded start-state noise that the candidates of an update share."""
-    if config.update is None:
-        return config.env
-    noise = config.update.fitness_start_noise_rad if config.update.selection == "paired" else 0.0
-    return replace(
-        config.env, episode_steps=config.update.fitness_steps, initial_joint_noise_rad=noise
-    )
-
-
-def make_model(
-    config: RunConfig,
-    env: DummyVecEnv,
-    buffer_size: int | None = None,
-    algorithm_class: type[SAC] | type[TD3] | None = None,
-) -> Learner:
-    """The RL learner with Table 4's settings (two hidden layers, tanh) for ``config.algorithm``
-    (``buffer_size`` overrides the schedule's, for a model that only evaluates;
-    ``algorithm_class`` the class, e.g. stable-baselines3's own SAC for comparison)."""
-    s, p = config.sac, config.schedule
-    kwargs: dict[str, Any] = dict(
-        learning_rate=s.learning_rate,
-        buffer_size=p.buffer_size if buffer_size is None else buffer_size,
-        learning_starts=p.learning_starts // config.agents,
-        batch_size=p.batch_size,
-        tau=s.tau,
-        gamma=s.gamma,
-        train_freq=s.train_freq,
-        gradient_steps=s.gradient_steps,
-        policy_kwargs=dict(
-            net_arch=[p.hidden_units, p.hidden_units], activation_fn=ACTIVATIONS[s.activation]
-        ),
-        seed=config.seed,
-        device="cpu",
-        verbose=0,
-    )
-    if config.algorithm == "sac":
-        kwargs["ent_coef"] = s.ent_coef
-    else:
-        (dim,) = env.action_space.shape or (0,)
-        kwargs["action_noise"] = NormalActionNoise(
-            np.zeros(dim), s.deterministic_exploration_std * np.ones(dim)
-        )
-    cls = algorithm_class or ALGORITHM_CLASSES[config.algorithm]
-    return cls("MlpPolicy", env, **kwargs)
-
-
-class Team(Protocol):
-    """What the agents of a run share: agent 0's values reach the others (``broadcast``,
-    ``scatter``), theirs reach agent 0 (``gather``), and with several agents their gradients
-    are averaged before every optimizer step (``gradients``: where FastSAC writes them)."""
-
-    rank: int
-    size: int
-
-    gradients: GradientBuffers
-
-    def broadcast(self, value: Any) -> Any: ...
-    def gather(self, value: Any) -> list[Any] | None: ...
-    def scatter(self, shares: list[Any]) -> Any: ...
-    def share_parameters(self, module: torch.nn.Module) -> None: ...
-    def barrier(self) -> None: ...
-
-
-class Solo:
-    """The team of one agent: an ordinary single-process run (``parallel.GlooTeam`` is the
-    team of several)."""
-
-    rank = 0
-    size = 1
-
-    gradients = GradientBuffers()
-    """One agent's gradients are their own mean."""
-
-    def broadcast(self, value: Any) -> Any:
-        return value
-
-    def gather(self, value: Any) -> list[Any]:
-        return [value]
-
-    def scatter(self, shares: list[Any]) -> Any:
-        return shares[0]
-
-    def share_parameters(self, module: torch.nn.Module) -> None:
-        """Give every agent agent 0's weights (one agent has them)."""
-
-    def barrier(self) -> None:
-        """Wait for every agent (one agent never waits)."""
-
-
-def agent_seed(seed: int, rank: int) -> int:
-    """Agent ``rank``'s seed: the run's for agent 0, so that one agent is the ordinary run;
-    independent streams for the others."""
-    if rank == 0:
-        return seed
-    return int(np.random.SeedSequence(seed, spawn_key=(rank,)).generate_state(1)[0])
 
 
 class EpisodeRecorder(BaseCallback):
@@ -343,10 +231,9 @@ class Trainer:
         self.restore()
         if self.lead:
             self.folder.update_provenance(status="running", error=None)
-            learner = type(self.model)
             session: dict[str, Any] = dict(
                 from_step=self.steps_done,
-                learner=f"{learner.__module__}.{learner.__qualname__}",
+                learner=self.config.algorithm,
                 fitness_workers=self.fitness_workers,
             )
             if self.team.size > 1:
@@ -602,49 +489,6 @@ class Trainer:
         write_json(self.folder.file(RunFolder.SUMMARY), summary)
         self.folder.remove_checkpoint()
         return summary
-
-
-def train(config: RunConfig, root=None, progress: bool = True, fitness_workers=1) -> RunFolder:
-    """Train ``config`` into the store under ``root``: skip a complete run, resume a partial
-    one, refuse a folder that does not hold this configuration. ``fitness_workers`` processes
-    evaluate the GA's candidates (the same results as one; ``fitness.FitnessEvaluator``)."""
-    FitnessEvaluator.check_workers(config, fitness_workers)
-    folder = RunFolder(root, config.run_id)
-    with folder.training_lock():
-        if folder.exists:
-            folder.check_config(config.to_dict())
-            if folder.complete:
-                return folder
-        else:
-            folder.create(config.to_dict(), config.profile, config.seed)
-        if config.agents == 1:
-            with _marked_failed_on_error(folder):
-                trainer = Trainer(config, folder, progress, fitness_workers)
-                try:
-                    trainer.resume_and_run()
-                finally:
-                    trainer.close()
-            return folder
-    # Several agents: the lead agent holds the lock while it trains, so that an agent outliving
-    # a killed driver for a moment can never meet the run resumed.
-    from .parallel import train_agents
-
-    with _marked_failed_on_error(folder):
-        train_agents(config, folder, progress, fitness_workers)
-    return folder
-
-
-@contextmanager
-def _marked_failed_on_error(folder: RunFolder) -> Iterator[None]:
-    """A run whose training raises is marked failed with its error (not one that another
-    process is training)."""
-    try:
-        yield
-    except RunLockedError:
-        raise
-    except Exception as e:
-        folder.update_provenance(status="failed", error=f"{type(e).__name__}: {e}")
-        raise
 
 
 AGENT_STATE = "agent.json"

@@ -30,8 +30,8 @@ from urllib.parse import quote
 
 import pandas as pd
 
-from .experiments import PROFILES
-from .store import results_root
+from evogait.learn.config import PROFILES
+from evogait.store import results_root
 
 REPORT_DIR = "report"
 NOTHING_YET = "nothing yet"
@@ -294,7 +294,7 @@ def _claims_cell(store: Path, pages: dict[str, NotebookPage]) -> Callable[[str, 
 
 
 def _verdict_kind(verdict: str) -> str:
-    """The colour class of a verdict (``analysis.verdict``): reproduced (indicative or not),
+    """The colour class of a verdict (``stats.verdict``): reproduced (indicative or not),
     not-reproduced (or contradicted), or other (partly, incomplete, not yet run…)."""
     if verdict.startswith("reproduced"):
         return "reproduced"

@@ -19,7 +19,7 @@ Convergence: linearising the radius about R gives d(r − R)/dt = −2αμ·(r �
 radius after about one period (from r = R/2 or r = 2R).
 
 The four legs share one oscillator and read it rotated by their trot offset (FR and RL in phase,
-FL and RR half a period later), which is the "j = 1..4" of Eq. (7)-(8).
+FL and RR half a period later), which is the "j = 1..4" of Eq. (7) and Eq. (8).
 """
 
 from __future__ import annotations

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 import pybullet_data
 
-from .store import atomic_write
+from evogait.store import atomic_write
 
 LEG_NAMES: tuple[str, ...] = ("FR", "FL", "RR", "RL")
 """Leg order used by every array in the package (Unitree convention)."""

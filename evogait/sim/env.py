@@ -1,9 +1,9 @@
-"""The Gymnasium environment of §3 and §4.1: observation, residual action (Eq. 10), PD (Eq. 11).
+"""The Gymnasium environment of §3 and §4.1: observation, residual action (Eq. (10)), PD (Eq. (11)).
 
 One control step lasts 0.02 s (the paper's 2 s = 100 steps) and is simulated as ``substeps``
 PyBullet steps, with the PD law applied at every substep in torque mode and clipped to the motor
 limit. The policy's action a ∈ [−1, 1]¹² is scaled to joint increments Δq = a·action_scale_rad
-and added to the reference q_ref (Eq. 10); the reference is any object with the ``ReferenceGait``
+and added to the reference q_ref (Eq. (10)); the reference is any object with the ``ReferenceGait``
 interface (a fixed standing pose by default), so the reference generator plugs in from outside.
 """
 
@@ -16,10 +16,10 @@ from typing import Any, Protocol
 import gymnasium as gym
 import numpy as np
 
-from ._pybullet import connect_direct, pybullet
-from .rewards import RewardShape, RewardWeights, StepMeasurements, weighted_reward_terms
-from .robot import LEG_NAMES, NUM_JOINTS, RobotSpec, get_robot
-from .terrain import DEFAULT_H_READING, Terrain, get_terrain
+from evogait.sim._pybullet import connect_direct, pybullet
+from evogait.sim.rewards import RewardShape, RewardWeights, StepMeasurements, weighted_reward_terms
+from evogait.sim.robot import LEG_NAMES, NUM_JOINTS, RobotSpec, get_robot
+from evogait.sim.terrain import DEFAULT_H_READING, Terrain, get_terrain
 
 GRAVITY_M_S2 = 9.81
 OBSERVATION_DIMS = (37, 49)

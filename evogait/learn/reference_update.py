@@ -2,8 +2,8 @@
 reference, N_EC_episode generations of N candidates asked of the run's optimizer (GA, uniform or
 normal updates), each judged by Algorithm 2's fitness episode with the frozen policy, every
 episode handed on for the learner's replay buffer, and the run's selection rule deciding whether
-the best replaces the reference (``experiments.UpdateSettings``: the paper's, or paired
-re-evaluation). ``training.Trainer`` calls it at every update step of its schedule; it holds
+the best replaces the reference (``config.UpdateSettings``: the paper's, or paired
+re-evaluation). ``trainer.Trainer`` calls it at every update step of its schedule; it holds
 the update's whole state (optimizer, reference, tables) for the checkpoint.
 """
 
@@ -14,13 +14,13 @@ from typing import Any
 
 import numpy as np
 
-from .experiments import RunConfig
-from .fitness import FitnessEpisode, FitnessEvaluator, Policy, SharedFitness
-from .reference import ReferenceGenerator
+from evogait.gait.reference import ReferenceGenerator
+from evogait.learn.config import RunConfig
+from evogait.learn.fitness import FitnessEpisode, FitnessEvaluator, Policy, SharedFitness
 
 
 class ReferenceUpdater:
-    """The reference of a run and everything that changes it (Algorithms 1-2)."""
+    """The reference of a run and everything that changes it (Algorithm 1 and Algorithm 2)."""
 
     def __init__(
         self,

@@ -1,8 +1,8 @@
 """The Reference Action Generator of Fig. 2 / Algorithm 1: CPG → RBFN → foot position → joints.
 
-The Hopf oscillator (``evogait.cpg``) gives each leg its rhythm signal; the RBFN of Eq. (7)-(9)
-(``evogait.rbfn``), fitted to the marker curve φ (Fig. 3) with the evolved offsets v_a added to
-the markers, turns it into an (x, z) foot offset; the offset is added to the nominal foot
+The Hopf oscillator (``gait.cpg``) gives each leg its rhythm signal; the RBFN of Eq. (7), Eq. (8)
+and Eq. (9) (``gait.rbfn``), fitted to the marker curve φ (Fig. 3) with the evolved offsets v_a
+added to the markers, turns it into an (x, z) foot offset; the offset is added to the nominal foot
 position and the analytic leg inverse kinematics gives the reference joint angles a_ref(t).
 
 Start-up: the paper's robot "completes the transition from the standing state to the walking
@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from evogait.cpg import (
+from evogait.gait.cpg import (
     GAIT_PERIOD_S,
     TROT_PHASE_OFFSETS_RAD,
     HopfOscillator,
@@ -32,15 +32,15 @@ from evogait.cpg import (
     leg_rhythm_signals,
     limit_cycle_point,
 )
-from evogait.rbfn import RBFNetwork, RBFNParams
-from evogait.robot import LEG_NAMES, LegGeometry, RobotSpec, side_sign
-from evogait.trajectory import (
+from evogait.gait.rbfn import RBFNetwork, RBFNParams
+from evogait.gait.trajectory import (
     TrajectoryParams,
     in_stance,
     initial_markers,
     leg_ik,
     nominal_foot_position,
 )
+from evogait.sim.robot import LEG_NAMES, LegGeometry, RobotSpec, side_sign
 
 NUM_MARKER_PARAMETERS = 2 * len(initial_markers())
 """Length of v_a: an additive (Δx, Δz) [m] per marker (12 for the k = 6 markers)."""
@@ -60,7 +60,7 @@ class ReferenceConfig:
     hopf_alpha_per_s: float = HopfParams().alpha_per_s
     """Convergence gain α of the Hopf oscillator."""
     rbf: RBFNParams = field(default_factory=RBFNParams)
-    """H, σ²_RBF and the fit of Eq. (7)-(9)."""
+    """H, σ²_RBF and the fit of Eq. (7), Eq. (8) and Eq. (9)."""
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -157,7 +157,7 @@ class ReferenceGenerator:
         self._elapsed_s += dt_s
 
     def joint_targets(self) -> np.ndarray:
-        """The 12 reference joint angles [rad] now, in the package's joint order (Eq. 9),
+        """The 12 reference joint angles [rad] now, in the package's joint order (Eq. (9)),
         blended in from the standing pose during the start-up."""
         ramp = 1.0 if self._elapsed_s >= self.startup_s else self._elapsed_s / self.startup_s
         return self._joint_targets(self._oscillator.state, ramp)

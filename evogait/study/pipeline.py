@@ -25,8 +25,8 @@ from collections.abc import Iterable
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-from .experiments import PROFILES, RunConfig, study_grid
-from .store import (
+from evogait.learn.config import PROFILES, RunConfig
+from evogait.store import (
     LOCK_LENT_BY_ENV_VAR,
     REPO_ROOT,
     RunFolder,
@@ -35,8 +35,11 @@ from .store import (
     results_root,
     write_json,
 )
+from evogait.study.experiments import study_grid
 
 NOTEBOOKS = REPO_ROOT / "notebooks"
+LIBRARY = REPO_ROOT / "evogait"
+"""The library's code, every subpackage of it, whose change renders the analysis notebooks anew."""
 TRAINING_NOTEBOOK = "01_train.ipynb"
 ANALYSIS_NOTEBOOKS = (
     "02_reference_generator.ipynb",
@@ -374,7 +377,11 @@ def _store_fingerprint(root: Path) -> str:
     complete run of the store (its id and summary). A notebook's fingerprint chains this with
     its own source and parameters and with the notebooks rendered before it, whose outputs the
     later ones may read."""
-    code = [p.read_bytes() for p in sorted((REPO_ROOT / "evogait").glob("*.py"))]
+    code = [
+        part
+        for path in sorted(LIBRARY.rglob("*.py"))
+        for part in (path.relative_to(LIBRARY).as_posix(), path.read_bytes())
+    ]
     runs = root / "runs"
     summaries = [
         (folder.name, (folder / RunFolder.SUMMARY).read_bytes())

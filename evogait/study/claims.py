@@ -1,423 +1,34 @@
-"""Study-level analysis, read only from the results store: training curves with bootstrap
-intervals (Fig. 5, Fig. 11), Table 5, success on a terrain, and the claims table, whose rules
-are stated in ``docs/claims.md``.
-
-Definitions used throughout (also in docs/interpretations.md):
-
-- *final reward* of a run: the mean return of the training episodes that end in the last 20 %
-  of its training steps (episodes cut at checkpoints excluded), the "average reward" of §4.2-4.5.
-- *success on a terrain*: in that same window, at least 80 % of the episodes reach the time
-  limit and the mean forward speed is at least half the desired speed.
-- *reward ceiling* of a run: the return of a perfect episode, every step at the desired speed
-  with a level body and no penalty: episode steps × (ω_v·V_d + ω_b) (Table 1). Gains are
-  measured in units of it, so they cannot explode when a baseline is near zero.
+"""The claims of ``paper.CLAIMS`` judged on the study's runs: one judge per kind of claim, the
+aggregates across terrains beside §4.3's and §4.5's claims, and the claims table. The judges read
+``data.StudyData``'s tables and call ``stats``; the rules are stated in ``docs/claims.md``.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass, field, replace
-from pathlib import Path
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
 import pandas as pd
-from scipy import stats
 
-from . import paper
-from .experiments import (
-    FIG5_TERRAINS,
-    H_READING_TERRAINS,
-    PROFILES,
-    RunConfig,
-    make_run_config,
-    study_grid,
+from evogait import paper
+from evogait.paper import FIG5_TERRAINS
+from evogait.sim.terrain import DEFAULT_H_READING, get_terrain
+from evogait.study.data import StudyData, study_data
+from evogait.study.experiments import H_READING_TERRAINS
+from evogait.study.stats import (
+    Part,
+    compare,
+    difference_interval,
+    interquartile_mean,
+    outcome_of,
+    probability_of_improvement,
+    share_outcome,
+    stratified_bootstrap_interval,
+    verdict,
 )
-from .rewards import RewardWeights
-from .store import RunFolder, read_json, results_root
-from .terrain import DEFAULT_H_READING, get_terrain
-
-FINAL_WINDOW = 0.2
-"""Share of the training steps, at the end, over which the final reward is averaged."""
-SUCCESS_SURVIVAL = 0.8
-SUCCESS_SPEED_FRACTION = 0.5
-"""A run succeeds when ``SUCCESS_SURVIVAL`` of its final-window episodes reach the time limit
-at a mean speed of at least ``SUCCESS_SPEED_FRACTION`` of V_d."""
-
-
-def run_episodes(config: RunConfig, root=None) -> pd.DataFrame | None:
-    """The episodes of a complete run, labelled with its group, terrain, seed; None if absent."""
-    folder = RunFolder(root, config.run_id)
-    if not folder.complete:
-        return None
-    episodes = folder.episodes()
-    return episodes.assign(
-        group=config.group, terrain=config.terrain, seed=config.seed, algorithm=config.algorithm
-    )
-
-
-def final_window(episodes: pd.DataFrame, total_steps: int) -> pd.DataFrame:
-    """Episodes ending in the last ``FINAL_WINDOW`` of training, cut episodes excluded."""
-    late = episodes["end_step"] > (1 - FINAL_WINDOW) * total_steps
-    window = episodes[late & (episodes["termination_reason"] != "cut")]
-    return window if len(window) else episodes[late]
-
-
-def _final_reward(episodes: pd.DataFrame, config: RunConfig) -> float:
-    return float(final_window(episodes, config.schedule.total_steps)["return"].mean())
-
-
-def final_reward(config: RunConfig, root=None) -> float | None:
-    """The run's final reward (module docstring), or None when the run is not complete."""
-    episodes = run_episodes(config, root)
-    return None if episodes is None else _final_reward(episodes, config)
-
-
-def mean_final_reward(
-    group: int, terrain: str, profile: str, seeds: Iterable[int], root=None, **choices
-) -> float | None:
-    """The mean final reward over the given seeds' complete runs; None when none is complete."""
-    found = [
-        final_reward(make_run_config(group, terrain, s, profile, **choices), root) for s in seeds
-    ]
-    values = [v for v in found if v is not None]
-    return float(np.mean(values)) if values else None
-
-
-def _success(episodes: pd.DataFrame, config: RunConfig) -> bool:
-    w = final_window(episodes, config.schedule.total_steps)
-    survived = np.mean(w["termination_reason"] == "timeout")
-    speed = w["mean_speed_m_s"].mean()
-    return bool(
-        survived >= SUCCESS_SURVIVAL
-        and speed >= SUCCESS_SPEED_FRACTION * config.env.desired_speed_m_s
-    )
-
-
-def succeeded(config: RunConfig, root=None) -> bool | None:
-    """Success on the run's terrain (module docstring), or None when not complete."""
-    episodes = run_episodes(config, root)
-    return None if episodes is None else _success(episodes, config)
-
-
-def reward_ceiling(config: RunConfig, steps: int | None = None) -> float:
-    """The return of a perfect episode of ``steps`` (default: a training episode): ω_v·V_d for
-    R_v = min(V_d, V_c) plus ω_b for R_b ≤ 1 at every step; every other term of Table 1 is a
-    penalty (≤ 0)."""
-    w = RewardWeights()
-    steps = config.env.episode_steps if steps is None else steps
-    return steps * (w.velocity * config.env.desired_speed_m_s + w.base_motion)
-
-
-def final_fitness(folder: RunFolder) -> float | None:
-    """Fitness of the reference in force after the run's last update (the accepted candidate's
-    re-evaluated fitness, or the kept reference's); None for a run without updates."""
-    updates = folder.references()
-    updated = [u for u in updates if "baseline_fitness" in u]
-    if not updated:
-        return None
-    last = updated[-1]
-    return float(last["best_fitness"] if last.get("accepted", False) else last["baseline_fitness"])
-
-
-def mean_interval(values: Sequence[float], confidence: float = 0.95) -> tuple[float, float]:
-    """95 % BCa bootstrap interval of the mean (``scipy.stats.bootstrap``, fixed seed); (nan,
-    nan) below ``MIN_SEEDS`` values; the point itself when every value is equal."""
-    return difference_interval(values, None, confidence)
-
-
-def difference_interval(
-    a: Sequence[float], b: Sequence[float] | None, confidence: float = 0.95
-) -> tuple[float, float]:
-    """BCa interval of mean(a) − mean(b) for independent samples (of mean(a) when ``b`` is
-    None); (nan, nan) when a sample has fewer than ``MIN_SEEDS`` values."""
-    samples = [np.asarray(a, dtype=float)] + ([] if b is None else [np.asarray(b, dtype=float)])
-    if min(len(s) for s in samples) < MIN_SEEDS:
-        return float("nan"), float("nan")
-    point = float(samples[0].mean() - (samples[1].mean() if b is not None else 0.0))
-    if all(np.ptp(s) == 0 for s in samples):
-        return point, point
-
-    def statistic(*xs, axis=-1):
-        return np.mean(xs[0], axis=axis) - (np.mean(xs[1], axis=axis) if len(xs) > 1 else 0.0)
-
-    for method in ("BCa", "percentile"):  # percentile where BCa is undefined
-        low, high = stats.bootstrap(
-            tuple(samples),
-            statistic,
-            confidence_level=confidence,
-            n_resamples=4999,
-            method=method,
-            rng=np.random.default_rng(0),
-        ).confidence_interval
-        if np.isfinite(low) and np.isfinite(high):
-            break
-    return float(low), float(high)
-
-
-def training_curve(configs: Iterable[RunConfig], root=None, bins: int = 40) -> pd.DataFrame | None:
-    """Episode return against training step for runs that differ only in seed: per step bin the
-    mean over seeds (each seed's mean in the bin) and a 95 % bootstrap interval across seeds."""
-    configs = list(configs)
-    per_seed = []
-    for c in configs:
-        e = run_episodes(c, root)
-        if e is None:
-            continue
-        edges = np.linspace(0, c.schedule.total_steps, bins + 1)
-        e = e.assign(bin=np.clip(np.digitize(e["end_step"], edges) - 1, 0, bins - 1))
-        per_seed.append(e.groupby("bin")["return"].mean().rename(c.seed))
-    if not per_seed:
-        return None
-    table = pd.concat(per_seed, axis=1)
-    step = (table.index + 0.5) * configs[0].schedule.total_steps / bins
-    rows = [
-        {
-            "step": s,
-            "mean": np.nanmean(v),
-            **dict(zip(("low", "high"), mean_interval(v[~np.isnan(v)]), strict=True)),
-            "seeds": int(np.sum(~np.isnan(v))),
-        }
-        for s, v in zip(step, table.to_numpy(), strict=True)
-    ]
-    return pd.DataFrame(rows)
-
-
-def fig11_steps(config: RunConfig) -> int:
-    """Fig. 11's window: "the first 200,000 training steps" of the paper's 1M, the same fraction
-    of this run's steps."""
-    return round(config.schedule.total_steps * paper.FIG11_STEPS / PROFILES["paper"].total_steps)
-
-
-def reward_constituents(config: RunConfig, root=None, bins: int = 20) -> pd.DataFrame | None:
-    """Fig. 11: each weighted reward term's share of the total absolute reward, per step bin
-    of the first ``fig11_steps`` steps."""
-    e = run_episodes(config, root)
-    return None if e is None else _constituent_shares(e, fig11_steps(config), bins)
-
-
-def _constituent_shares(e: pd.DataFrame, window_steps: int, bins: int = 20) -> pd.DataFrame:
-    """The shares of the episodes that end within the first ``window_steps`` steps."""
-    terms = [c for c in e.columns if c.startswith("reward_")]
-    e = e[e["end_step"] <= window_steps]
-    edges = np.linspace(0, window_steps, bins + 1)
-    e = e.assign(bin=np.clip(np.digitize(e["end_step"], edges) - 1, 0, bins - 1))
-    sums = e.groupby("bin")[terms].sum().abs()
-    shares = sums.div(sums.sum(axis=1), axis=0)
-    shares.index = (shares.index + 0.5) * window_steps / bins
-    shares.index.name = "step"
-    return shares.rename(columns=lambda c: c.removeprefix("reward_"))
-
-
-def table5(profile: str, seeds: Iterable[int], root=None) -> pd.DataFrame:
-    """Table 5: final reward of DDPG, TD3 and SAC in group 2 on flat ground, ours beside the
-    paper's, mean over the seeds that exist."""
-    seeds = list(seeds)
-    rows = []
-    for algorithm in ("ddpg", "td3", "sac"):
-        found = [
-            final_reward(make_run_config(2, "flat", s, profile, algorithm), root) for s in seeds
-        ]
-        values = [v for v in found if v is not None]
-        rows.append(
-            {
-                "algorithm": algorithm.upper(),
-                "paper_reward": paper.TABLE5_REWARDS[algorithm],
-                "our_reward": float(np.mean(values)) if values else None,
-                "seeds": len(values),
-                "profile": profile,
-            }
-        )
-    return pd.DataFrame(rows)
-
-
-# -- what the claims are judged on -----------------------------------------------------------
-RUN_KEYS = ("group", "terrain", "algorithm", "desired_speed_m_s", "pushes", "seed", "h_reading")
-"""Columns that identify a run of the study grid in ``StudyData.runs`` and ``.walks``."""
-RUN_COLUMNS = (
-    "final_reward",
-    "reward_ceiling",
-    "success",
-    "final_fitness",
-    "fitness_ceiling",
-    "early_largest",
-    "late_top_two",
-)
-WALK_COLUMNS = ("test_pushes", "episode", "fell", "average_speed_m_s", "mean_power_w", "mean_wsm_m")
-
-
-def _run_keys(config: RunConfig) -> dict[str, Any]:
-    return {
-        "group": config.group,
-        "terrain": config.terrain,
-        "algorithm": config.algorithm,
-        "desired_speed_m_s": config.env.desired_speed_m_s,
-        "pushes": config.env.pushes,
-        "seed": config.seed,
-        "h_reading": config.h_reading,
-    }
-
-
-@dataclass
-class StudyData:
-    """Everything the claims are judged on, as tables (hand-made in the tests).
-
-    ``runs``: one row per complete run (``RUN_KEYS``, ``RUN_COLUMNS``).
-    ``walks``: one row per walking-test episode (``RUN_KEYS``, ``WALK_COLUMNS`` and the counts
-    of terrain features passed, ``evaluation.FEATURE_COUNTS``).
-    ``parallel``: §4.7's measurement per terrain ({"single_s", "parallel_s", "agents"}).
-    """
-
-    profile: str
-    runs: pd.DataFrame
-    walks: pd.DataFrame = field(default_factory=pd.DataFrame)
-    parallel: dict[str, dict[str, Any]] = field(default_factory=dict)
-
-    def __post_init__(self) -> None:
-        """Empty tables still have their columns, so every judge can select from them; rows
-        that name no h reading are of the default one."""
-        for name, columns in (("runs", RUN_COLUMNS), ("walks", WALK_COLUMNS)):
-            table = getattr(self, name)
-            if table.empty:
-                setattr(self, name, pd.DataFrame(columns=[*RUN_KEYS, *columns]))
-            elif "h_reading" not in table:
-                setattr(self, name, table.assign(h_reading=DEFAULT_H_READING))
-
-    def of_h_reading(self, reading: str) -> StudyData:
-        """The runs and walks of one h reading only, labelled as the default reading, so that
-        the judges (which select the default) judge that reading's runs."""
-
-        def only(table: pd.DataFrame) -> pd.DataFrame:
-            kept = table[table["h_reading"] == reading]
-            return kept.assign(h_reading=DEFAULT_H_READING)
-
-        return StudyData(self.profile, only(self.runs), only(self.walks), {})
-
-
-def amdahl_speed_up(serial_fraction: float, agents):
-    """Amdahl's law: the speed-up of ``agents`` over one when ``serial_fraction`` of one
-    process's time does not parallelise."""
-    return 1 / (serial_fraction + (1 - serial_fraction) / agents)
-
-
-def measured_serial_fraction(speed_up: float, agents: int) -> float:
-    """The serial fraction that a measured ``speed_up`` of ``agents`` implies by Amdahl's law
-    (Karp and Flatt's experimentally determined serial fraction): everything that did not
-    scale, whether serial by design, waiting or contention."""
-    return (1 / speed_up - 1 / agents) / (1 - 1 / agents)
-
-
-def parallel_table_path(profile: str, root=None) -> Path:
-    """Where §4.7's measurement of a profile is recorded."""
-    return results_root(root) / "tables" / f"parallel_{profile}.json"
-
-
-def _run_row(config: RunConfig, root) -> dict[str, Any] | None:
-    folder = RunFolder(root, config.run_id)
-    episodes = run_episodes(config, root)
-    if episodes is None:
-        return None
-    shares = _constituent_shares(episodes, fig11_steps(config))
-    fitness_steps = config.update.fitness_steps if config.update is not None else None
-    return {
-        **_run_keys(config),
-        "run_id": config.run_id,
-        "final_reward": _final_reward(episodes, config),
-        "reward_ceiling": reward_ceiling(config),
-        "success": _success(episodes, config),
-        "final_fitness": final_fitness(folder),
-        "fitness_ceiling": None if fitness_steps is None else reward_ceiling(config, fitness_steps),
-        "early_largest": None if shares.empty else shares.iloc[0].idxmax(),
-        "late_top_two": None
-        if shares.empty
-        else ",".join(sorted(shares.iloc[-1].nlargest(2).index)),
-    }
-
-
-def study_data(profile: str, seeds: Iterable[int], root=None) -> StudyData:
-    """The study grid's complete runs, their walking tests and §4.7's measurement, from the
-    store (``evaluation.STUDY_WALKING_TEST`` / ``STUDY_PUSH_TEST`` records)."""
-    from .evaluation import STUDY_PUSH_TEST, STUDY_WALKING_TEST, walking_record
-
-    runs, walks = [], []
-    for config in study_grid(profile, tuple(seeds)):
-        row = _run_row(config, root)
-        if row is None:
-            continue
-        runs.append(row)
-        tests = {s.name(config): s for s in (STUDY_WALKING_TEST, STUDY_PUSH_TEST)}
-        for settings in tests.values():  # the pushes run meets pushes in both: one test
-            record = walking_record(config, root, settings, compute=False)
-            if record is None:
-                continue
-            for i, episode in enumerate(record["per_episode"]):
-                walks.append(
-                    {**_run_keys(config), "test_pushes": record["pushes"], "episode": i, **episode}
-                )
-    path = parallel_table_path(profile, root)
-    return StudyData(
-        profile,
-        pd.DataFrame(runs),
-        pd.DataFrame(walks),
-        read_json(path) if path.exists() else {},
-    )
-
-
-# -- aggregates across terrains (rliable's metrics) -----------------------------------------
-# rliable 1.2.0 computes these with arch's bootstrap, which it pins below 8.0; arch 7.2 fails to
-# import beside the locked pandas 3.1 (``deprecate_kwarg() missing 1 required positional
-# argument``), so they are computed here with numpy and scipy on the same definitions (Agarwal et
-# al., "Deep RL at the edge of the statistical precipice", 2021).
-AGGREGATE_RESAMPLES = 2000
-"""Stratified bootstrap resamples of an aggregate's interval."""
-
-
-def interquartile_mean(scores: np.ndarray) -> float:
-    """IQM: the mean of the middle 50 % of all runs' scores (runs × tasks, pooled)."""
-    return float(stats.trim_mean(np.asarray(scores, dtype=float).ravel(), 0.25))
-
-
-def probability_of_improvement(x: np.ndarray, y: np.ndarray) -> float:
-    """P(X > Y): for each task (column), the chance that a run of X scores above a run of Y
-    (ties count half, the Mann-Whitney U over n·m), averaged over the tasks."""
-    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
-    per_task = [
-        np.mean((x[:, k, None] > y[None, :, k]) + 0.5 * (x[:, k, None] == y[None, :, k]))
-        for k in range(x.shape[1])
-    ]
-    return float(np.mean(per_task))
-
-
-def stratified_bootstrap_interval(
-    statistic: Callable[..., float],
-    *score_sets: np.ndarray,
-    confidence: float = 0.95,
-    resamples: int = AGGREGATE_RESAMPLES,
-    seed: int = 0,
-) -> tuple[float, float]:
-    """Percentile interval of ``statistic(*score_sets)`` under a bootstrap that redraws the runs
-    of every task (column) of every set, with replacement, keeping the tasks (rliable's
-    stratified bootstrap). Fewer than ``MIN_SEEDS`` runs give no interval (NaN, NaN)."""
-    sets = [np.asarray(s, dtype=float) for s in score_sets]
-    if min(len(s) for s in sets) < MIN_SEEDS:
-        return (math.nan, math.nan)
-    rng = np.random.default_rng(seed)
-    draws = np.empty(resamples)
-    for b in range(resamples):
-        resampled = [
-            np.take_along_axis(s, rng.integers(0, len(s), size=s.shape), axis=0) for s in sets
-        ]
-        draws[b] = statistic(*resampled)
-    tail = (1 - confidence) / 2 * 100
-    low, high = np.percentile(draws, [tail, 100 - tail])
-    return float(low), float(high)
-
-
-def performance_profile(scores: np.ndarray, thresholds: np.ndarray) -> np.ndarray:
-    """The share of all runs' scores (runs × tasks) above each threshold τ."""
-    pooled = np.asarray(scores, dtype=float).ravel()
-    return np.array([np.mean(pooled > tau) for tau in np.asarray(thresholds, dtype=float)])
 
 
 def normalised_scores(runs: pd.DataFrame, group: int, terrains: Sequence[str]) -> np.ndarray:
@@ -474,9 +85,6 @@ def aggregates(data: StudyData, terrains: Sequence[str] = FIG5_TERRAINS) -> pd.D
     return pd.DataFrame(rows)
 
 
-# -- verdicts --------------------------------------------------------------------------------
-MIN_SEEDS = 3
-"""Fewer seeds (or samples) than this give no interval, and a verdict marked "indicative"."""
 MIN_EFFECT = 0.05
 """Smallest gain that counts, as a share of the reward (or fitness) ceiling: under half the
 paper's smallest reported gain (§4.2's +67 % over group 0 is ≈ 0.13 of a ceiling of 675 when
@@ -485,9 +93,6 @@ SIZE_FRACTION = 0.5
 """A reported relative gain is reproduced when ours is at least this share of the paper's."""
 DEFINED_BASELINE = 0.1
 """A relative gain is computed only over a baseline of at least this share of the ceiling."""
-SHARE = 0.8
-"""A yes/no property holds when this share of seeds (or episodes) has it (issue 10's 8 of 10;
-the same share as ``SUCCESS_SURVIVAL``), and its opposite holds at 1 − SHARE or less."""
 RELATIVE_EFFECT = 0.05
 """Smallest rise of a walking measure (power, WSM) that counts, relative to its baseline."""
 SIMILAR_POWER_FRACTION = 0.2
@@ -500,81 +105,6 @@ PARALLEL_HALVED = 0.6
 """§4.7: "reduced by about 50 %" (0.52 and 0.44 measured) holds at a time ratio ≤ 0.6; at
 ``PARALLEL_NO_GAIN`` or more there is no speed-up (the opposite)."""
 PARALLEL_NO_GAIN = 0.95
-
-OUTCOMES = ("holds", "short", "opposite", "none")
-"""Of one part of a claim: it holds; the right direction but short of the rule; the opposite
-holds; no evidence either way."""
-VERDICTS = ("reproduced", "partly", "not reproduced", "contradicted", "incomplete", "not yet run")
-
-
-@dataclass(frozen=True)
-class Part:
-    """One part of a claim (a terrain, a speed step, a measure): its outcome (None while its
-    runs are missing), what was found, and how many seeds it rests on."""
-
-    label: str
-    outcome: str | None
-    text: str = ""
-    seeds: int = 0
-
-
-def outcome_of(mean: float, low: float, high: float, min_effect: float) -> str:
-    """The outcome of a comparison from its mean and 95 % interval (NaN: fewer than
-    ``MIN_SEEDS`` samples). It holds when the interval lies above 0 and the mean is at least
-    ``min_effect``; "short" when the interval lies above 0 but the mean is smaller; the opposite
-    mirrored; otherwise no evidence either way ("none"), so chance alone cannot make a claim
-    partly true. Without an interval only a mean of at least ``min_effect`` either way counts."""
-    if not (np.isfinite(low) and np.isfinite(high)):
-        return "holds" if mean >= min_effect else ("opposite" if mean <= -min_effect else "none")
-    if low > 0:
-        return "holds" if mean >= min_effect else "short"
-    if high < 0 and mean <= -min_effect:
-        return "opposite"
-    return "none"
-
-
-def compare(differences: Sequence[float], min_effect: float) -> tuple[str, str]:
-    """Outcome (``outcome_of``) and description of a paired comparison: ``differences`` per
-    seed (or episode), already on the claim's scale, with the 95 % BCa interval of their mean."""
-    d = np.asarray(differences, dtype=float)
-    mean = float(d.mean())
-    low, high = mean_interval(list(d))
-    interval = f" [{low:+.3f}, {high:+.3f}]" if np.isfinite(low) else ""
-    return outcome_of(mean, low, high, min_effect), f"{mean:+.3f}{interval}, n={len(d)}"
-
-
-def share_outcome(share: float, opposite: str = "opposite") -> str:
-    """A yes/no property over seeds or episodes: holds at ``SHARE`` or more, ``opposite`` at
-    1 − ``SHARE`` or less, "short" between."""
-    if share >= SHARE:
-        return "holds"
-    return opposite if share <= 1 - SHARE else "short"
-
-
-def verdict(parts: Sequence[Part]) -> str:
-    """A claim's verdict from its parts: "not yet run" when no part has data; "incomplete"
-    when some have none; otherwise "reproduced" when every part holds, "contradicted" when
-    every part is the opposite, "partly" when some part holds or is short, "not reproduced"
-    otherwise. Below ``MIN_SEEDS`` seeds the verdict says it is indicative. A part without an
-    outcome but with a text has some of its runs: the claim is then incomplete."""
-    known = [p for p in parts if p.outcome is not None]
-    if not known and not any(p.text for p in parts):
-        return "not yet run"
-    if len(known) < len(parts):
-        return f"incomplete: {len(parts) - len(known)} of {len(parts)} parts not yet run"
-    outcomes = [p.outcome for p in known]
-    if all(o == "holds" for o in outcomes):
-        result = "reproduced"
-    elif all(o == "opposite" for o in outcomes):
-        result = "contradicted"
-    elif any(o in ("holds", "short") for o in outcomes):
-        result = "partly"
-    else:
-        result = "not reproduced"
-    seeds = min(p.seeds for p in known)
-    if seeds < MIN_SEEDS:
-        result += f" ({seeds} seed{'s' if seeds != 1 else ''}: indicative)"
-    return result
 
 
 def _select(table: pd.DataFrame, **keys) -> pd.DataFrame:
@@ -814,7 +344,7 @@ def judge_push_stability(c: paper.Claim, data: StudyData) -> list[Part]:
 def judge_walks_through(c: paper.Claim, data: StudyData) -> list[Part]:
     """Group 2's walking test on the terrain: an episode walks through when it does not fall
     and passes at least one feature of every kind the terrain has; ``SHARE`` of the episodes."""
-    from .evaluation import FEATURE_COUNTS
+    from evogait.sim.measures import FEATURE_COUNTS
 
     parts = []
     for t in c.terrains:

@@ -1,6 +1,6 @@
 """What a checkpoint holds of a learner, so that a run continues bit-identically: the policy and
 optimizer weights with torch's random state (``learner.pt``), the filled part of the replay
-buffer (``replay.npz``), and every random generator's state as JSON. ``training.Trainer``
+buffer (``replay.npz``), and every random generator's state as JSON. ``trainer.Trainer``
 composes these with the reference update's state (``reference_update.ReferenceUpdater``) into
 one checkpoint folder; nothing here knows about runs or folders' layout beyond its own files.
 """
@@ -15,7 +15,7 @@ import numpy as np
 import torch
 from stable_baselines3.common.buffers import ReplayBuffer
 
-from .store import CorruptRunError, read_arrays, write_arrays
+from evogait.store import CorruptRunError, read_arrays, write_arrays
 
 LEARNER_FILE = "learner.pt"
 REPLAY_FILE = "replay.npz"

@@ -8,7 +8,7 @@ predecessor (ETG-RL); its times, given for T = 0.5 s, become phase fractions her
 markers the trajectory is a periodic C1 cubic Hermite curve. The leg swings during phase
 fraction [0, 0.4) and is in stance during [0.4, 1).
 
-Kinematics (matching the URDF of ``evogait.robot``): in the frame at a leg's abduction axis, with
+Kinematics (matching the URDF of ``sim.robot``): in the frame at a leg's abduction axis, with
 abduction a, hip t1, knee t2 and side sign s, the foot centre is p = R_x(a)·(x', s·h, z') with
 x' = −l1·sin t1 − l2·sin(t1 + t2) and z' = −l1·cos t1 − l2·cos(t1 + t2). The inverse kinematics
 takes the knee-backward branch (t2 ≤ 0) and the foot-below-the-hip branch (z' ≤ 0).
@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from evogait.robot import LegGeometry, RobotSpec
+from evogait.sim.robot import LegGeometry, RobotSpec
 
 MARKER_NAMES: tuple[str, ...] = ("p1", "p2", "p3", "p4", "p5", "p6")
 """The markers of Fig. 3 in the order of the genome (2 numbers each: Δx, Δz)."""

@@ -1,17 +1,17 @@
-"""The Radial Basis Function Network of Eq. (7)-(9) that maps the rhythm signal to a foot offset.
+"""The Radial Basis Function Network of Eq. (7), Eq. (8) and Eq. (9): rhythm signal → foot offset.
 
-Hidden unit i responds to a leg's 2-D rhythm signal ρ as R_i = exp(−‖ρ − μ_i‖² / σ²) (Eq. 7) with
-σ² = 0.04; the output is W·R + b (Eq. 9), here the foot's (x, z) offset from its nominal position,
+Hidden unit i responds to a leg's 2-D rhythm signal ρ as R_i = exp(−‖ρ − μ_i‖² / σ²) (Eq. (7)) with
+σ² = 0.04; the output is W·R + b (Eq. (9)), here the foot's (x, z) offset from its nominal position,
 one W (2 × H) and b (2) shared by the four legs, each leg evaluating it at its own phase.
 
-Centres (Eq. 8): μ_i is the limit-cycle point at phase fraction i/H, i = 0..H−1. Eq. (8) as
+Centres (Eq. (8)): μ_i is the limit-cycle point at phase fraction i/H, i = 0..H−1. Eq. (8) as
 printed samples the rhythm at times (i − 1)·T/(H − 1), i = 1..H, whose first and last samples
 (t = 0 and t = T) are the same point of the cycle: one centre would be duplicated and the gap
 between centres would be uneven. Spacing by T/H gives H distinct, evenly spaced centres.
 
 Fitting (Algorithm 1, lines 9-12, "update W, b" until the trajectory is reproduced): W and b by a
 lightly ridge-regularised linear least-squares fit to a dense sampling of the marker curve of
-``evogait.trajectory.sample``, instead of the predecessor's gradient descent on the six markers
+``evogait.gait.trajectory.sample``, instead of the predecessor's gradient descent on the six markers
 alone (which leaves most of the 20 weights unconstrained).
 """
 
@@ -22,8 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from evogait.cpg import HopfParams, limit_cycle_point
-from evogait.trajectory import MARKER_PHASES, sample
+from evogait.gait.cpg import HopfParams, limit_cycle_point
+from evogait.gait.trajectory import MARKER_PHASES, sample
 
 
 @dataclass(frozen=True)
@@ -31,7 +31,7 @@ class RBFNParams:
     """Size and fitting settings of the network."""
 
     num_units: int = 20
-    """H, the number of hidden units (Eq. 8)."""
+    """H, the number of hidden units (Eq. (8))."""
     variance: float = 0.04
     """σ²_RBF of Eq. (7) [squared rhythm units]; σ equals the limit-cycle radius."""
     num_fit_samples: int = 200
@@ -42,10 +42,10 @@ class RBFNParams:
 
 @dataclass(frozen=True, eq=False)
 class RBFNetwork:
-    """A fitted network: ``net(rhythm)`` gives the foot offsets (Eq. 9)."""
+    """A fitted network: ``net(rhythm)`` gives the foot offsets (Eq. (9))."""
 
     centres: np.ndarray
-    """μ_i, shape (H, 2): limit-cycle points at phase fractions i/H (Eq. 8)."""
+    """μ_i, shape (H, 2): limit-cycle points at phase fractions i/H (Eq. (8))."""
     variance: float
     """σ²_RBF of Eq. (7)."""
     weights: np.ndarray
@@ -91,7 +91,7 @@ class RBFNetwork:
         return _activations(np.asarray(rhythm, dtype=float), self.centres, self.variance)
 
     def __call__(self, rhythm: np.ndarray) -> np.ndarray:
-        """Foot offsets (x, z) [m] for rhythm signals (..., 2) (Eq. 9); shape (..., 2)."""
+        """Foot offsets (x, z) [m] for rhythm signals (..., 2) (Eq. (9)); shape (..., 2)."""
         return self.activations(rhythm) @ self.weights.T + self.bias
 
 

@@ -1,7 +1,7 @@
 """§4.7's parallel training (Fig. 10): N agents, each with its own environment and replay
 buffer, training one global network by synchronous averaged gradients.
 
-Each agent is a ``training.Trainer`` in a Ray actor of its own (one CPU). The agents form a
+Each agent is a ``trainer.Trainer`` in a Ray actor of its own (one CPU). The agents form a
 ``torch.distributed`` group (gloo): at every SAC gradient step each computes the gradients of
 its own batch, the group averages them, and every agent applies the same Adam step to the same
 average, so the agents' networks stay one network, bit for bit (checked at the end of the run).
@@ -21,8 +21,8 @@ What the paper leaves open, as chosen here (``docs/interpretations.md``):
 - the run's steps count across agents: N agents each take 1/N of the schedule's steps (so also
   1/N of its random-action steps and of its gradient steps, each on N batches), and the
   reference updates and checkpoints fall at the same steps of the run as in a single process;
-- the reference optimizer (Algorithms 1-2) runs on agent 0, as on Fig. 10's main thread; its
-  fitness episodes go to the agents' buffers in turn, so that their share of all the
+- the reference optimizer (Algorithm 1 and Algorithm 2) runs on agent 0, as on Fig. 10's main
+  thread; its fitness episodes go to the agents' buffers in turn, so that their share of all the
   experience is the single process's, and under the paired rule each agent evaluates the
   episodes that go to its own buffer meanwhile (``fitness.SharedFitness``: the same episodes
   as agent 0 alone would compute; under the paper's rule agent 0 does, the others waiting).
@@ -45,16 +45,13 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
-import pandas as pd
 import torch
 import torch.distributed as dist
 
-from . import paper
-from .analysis import amdahl_speed_up, measured_serial_fraction, parallel_table_path
-from .experiments import RunConfig, make_run_config
-from .sac import GradientBuffers
-from .store import RunFolder, read_json, results_root, write_json
-from .training import Trainer, train
+from evogait.learn.config import RunConfig
+from evogait.learn.sac import GradientBuffers
+from evogait.learn.trainer import Trainer
+from evogait.store import RunFolder
 
 BARRIER_SPIN_S = 2e-3
 """How long an agent polls the barrier before it sleeps on it, when every agent has a core of
@@ -207,7 +204,7 @@ class AllReducedGradients(GradientBuffers):
 
 
 class GlooTeam:
-    """The agents of one run as a ``torch.distributed`` gloo group (``training.Solo``'s
+    """The agents of one run as a ``torch.distributed`` gloo group (``team.Solo``'s
     interface): rank 0 is the lead agent. ``node`` names the agent's machine: when all agents
     share one, gradients are averaged through ``SharedGradients``, else by gloo's all-reduce;
     its files are named ``name`` (the run's, in its store: a killed session's are replaced by the
@@ -364,88 +361,3 @@ def train_agents(
             ray.kill(a)
         if started_here:
             ray.shutdown()
-
-
-MEASURED_AGENTS = (1, 2, 4)
-"""§4.7's measurement on a 2-core machine: one process, one agent per core, and 4 agents
-time-sliced (those the profile's steps can be shared by)."""
-
-
-def parallel_store(profile: str, root=None) -> Path:
-    """The store of §4.7's measurement: its own, so that its single-process run is trained beside
-    the parallel ones (the grid's run of the same id was timed beside other runs)."""
-    return results_root(root) / "parallel" / profile
-
-
-def measure_parallel(
-    profile: str,
-    terrain: str = "flat",
-    seed: int = 0,
-    agents: tuple[int, ...] = MEASURED_AGENTS,
-    root=None,
-    progress: bool = True,
-) -> pd.DataFrame:
-    """§4.7 on this machine: group 2 on ``terrain`` trained to the profile's steps by one process
-    and by each count of ``agents``, one after another, into ``parallel_store`` (a run already
-    complete there is read, not retrained). Per count: wall time, steps/s, speed-up, final
-    reward, the time in reference updates and its speed-up (the agents share their fitness
-    episodes), the efficiency of the training outside them (its single-process time over N
-    times its time with N agents) and the CPU. The serial fraction is the one that the speed-up
-    of the most agents run side by side implies (``measured_serial_fraction``); Amdahl's law
-    from it gives each count's speed-up and the paper's 10 agents' (a projection).
-
-    Records the claims' input, ``tables/parallel_<profile>.json``: the most agents that this
-    machine's cores run side by side against one process."""
-    store = parallel_store(profile, root)
-    rows = []
-    cpus: set[str] = set()
-    for n in agents:
-        try:
-            config = make_run_config(2, terrain, seed, profile, agents=n)
-        except ValueError as e:  # the profile's steps cannot be shared by n agents
-            print(f"{n} agents left out: {e}")
-            continue
-        folder = train(config, store, progress)
-        summary = folder.summary()
-        run_cpus = {s["machine"]["processor"] for s in folder.provenance()["sessions"]}
-        cpus |= run_cpus
-        rows.append(
-            {
-                "agents": n,
-                "wall_time_s": summary["wall_time_s"],
-                "steps_per_s": summary["training_steps"] / summary["wall_time_s"],
-                "final_reward": summary["mean_return_last_10"],
-                "reference_update_s": summary.get("reference_update_s"),
-                "cpu": ", ".join(sorted(run_cpus)),
-                "run_id": config.run_id,
-            }
-        )
-    table = pd.DataFrame(rows).set_index("agents")
-    single = table.loc[1]
-    table["speed_up"] = single["wall_time_s"] / table["wall_time_s"]
-    table["reference_update_speed_up"] = single["reference_update_s"] / table["reference_update_s"]
-    rest = table["wall_time_s"] - table["reference_update_s"]
-    table["rest_efficiency"] = rest.loc[1] / (table.index * rest)
-    measured: dict[str, Any] = {
-        "single_s": float(single["wall_time_s"]),
-        "seeds": 1,
-        "same_cpu": len(cpus) == 1,
-        "cores": os.cpu_count(),
-    }
-    side_by_side = [n for n in table.index if 1 < n <= (os.cpu_count() or 1)]
-    if side_by_side:
-        n = max(side_by_side)
-        serial = measured_serial_fraction(float(table.loc[n, "speed_up"]), n)
-        table["amdahl_speed_up"] = amdahl_speed_up(serial, table.index)
-        measured |= {
-            "agents": n,
-            "parallel_s": float(table.loc[n, "wall_time_s"]),
-            "serial_fraction": serial,
-            "projected_speed_up": {
-                str(paper.PARALLEL_AGENTS): amdahl_speed_up(serial, paper.PARALLEL_AGENTS)
-            },
-        }
-    path = parallel_table_path(profile, root)
-    recorded = read_json(path) if path.exists() else {}
-    write_json(path, {**recorded, terrain: measured})
-    return table

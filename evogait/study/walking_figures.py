@@ -13,16 +13,16 @@ from typing import Any
 import matplotlib.pyplot as plt
 from matplotlib.figure import Figure
 
-from . import evaluation, plots
-from .experiments import RunConfig
-from .store import RunFolder, results_root
-from .training import base_reference
+from evogait.learn.config import RunConfig
+from evogait.learn.model import base_reference
+from evogait.store import RunFolder, results_root
+from evogait.study import evaluation, plots
 
 Trace = Mapping[str, Any]
 
 
 class WalkingFigures:
-    """Figs. 6-7 of one profile and seed: the store's traces and walking tests, drawn."""
+    """Fig. 6 and Fig. 7 of one profile and seed: the store's traces and walking tests, drawn."""
 
     def __init__(
         self,

@@ -7,7 +7,7 @@ SVG into ``results/figures/`` (or a given folder).
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -18,12 +18,12 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from evogait import paper
-from evogait.analysis import amdahl_speed_up, performance_profile
-from evogait.reference import ReferenceGenerator
-from evogait.robot import JOINTS_PER_LEG, LEG_NAMES, NUM_JOINTS, side_sign
+from evogait.gait.reference import ReferenceGenerator
+from evogait.gait.trajectory import MARKER_PHASES, nominal_foot_position, sample
+from evogait.sim.robot import JOINTS_PER_LEG, LEG_NAMES, NUM_JOINTS, side_sign
+from evogait.sim.terrain import Terrain
 from evogait.store import atomic_write, results_root
-from evogait.terrain import Terrain
-from evogait.trajectory import MARKER_PHASES, nominal_foot_position, sample
+from evogait.study.stats import amdahl_speed_up, performance_profile
 
 FIGURE_FORMATS: tuple[str, ...] = ("png", "svg")
 """The files ``save_figure`` writes for every figure."""
@@ -116,7 +116,7 @@ def plot_training_curve(
     curve: pd.DataFrame, ax: Axes | None = None, label: str = "", color: str | None = None
 ) -> Axes:
     """Fig. 5(b)-(d), (f): episode return over training steps, mean across seeds with its 95 %
-    bootstrap interval shaded where more than one seed exists (``analysis.training_curve``)."""
+    bootstrap interval shaded where more than one seed exists (``data.training_curve``)."""
     ax = _axes(ax)
     (line,) = ax.plot(curve["step"], curve["mean"], label=label, color=color)
     if curve["seeds"].max() > 1:
@@ -130,6 +130,78 @@ def plot_training_curve(
         )
     ax.set_xlabel("training step")
     ax.set_ylabel("episode reward")
+    return ax
+
+
+def plot_group_comparison(
+    curves: Mapping[str, Mapping[int, pd.DataFrame]], groups: Sequence[int], title: str = ""
+) -> Figure:
+    """One panel of Fig. 5(b)-(d), (f): a column per terrain (the keys of ``curves``), in it a
+    curve per group with its band over seeds (``data.group_curves``); a terrain that waits for
+    some groups' runs names them, one that has none of them says so instead of a plot."""
+    terrains = list(curves)
+    fig, axes = plt.subplots(1, len(terrains), figsize=(3.2 * len(terrains), 3), squeeze=False)
+    for ax, terrain in zip(axes[0], terrains, strict=True):
+        found = curves[terrain]
+        for g, curve in found.items():
+            plot_training_curve(curve, ax, label=f"group {g}", color=f"C{g}")
+        waiting = [f"group {g}" for g in groups if g not in found]
+        if not found:
+            plot_not_yet_run(ax, waiting)
+        elif waiting:
+            ax.text(
+                0.02,
+                0.02,
+                f"not yet run: {', '.join(waiting)}",
+                transform=ax.transAxes,
+                fontsize="x-small",
+                color="0.3",
+            )
+        ax.set_title(terrain, fontsize="small")
+    drawn = [ax for ax in axes[0] if ax.get_legend_handles_labels()[0]]
+    if drawn:
+        legend_outside(axes[0][-1], handles=drawn[0].get_legend_handles_labels()[0])
+    fig.suptitle(title, fontsize="small")
+    fig.tight_layout()
+    return fig
+
+
+def plot_training_returns(episodes: pd.DataFrame, axes=None, window: int = 10) -> np.ndarray:
+    """One run's training episodes (``RunFolder.episodes``): on the left each episode's return
+    and its trailing mean over ``window`` episodes, on the right the trailing mean of each
+    weighted reward term's per-episode sum (Table 1's terms, as Fig. 11 reads them)."""
+    if axes is None:
+        _, axes = plt.subplots(1, 2, figsize=(11, 3.5))
+    left, right = np.asarray(axes, dtype=object).ravel()
+    steps = episodes["end_step"]
+    left.plot(steps, episodes["return"], ".", alpha=0.4)
+    left.plot(steps, episodes["return"].rolling(window, min_periods=1).mean())
+    left.set(xlabel="training step", ylabel="episode reward")
+    for column in [c for c in episodes.columns if c.startswith("reward_")]:
+        right.plot(
+            steps,
+            episodes[column].rolling(window, min_periods=1).mean(),
+            label=column.removeprefix("reward_"),
+        )
+    right.set(xlabel="training step", ylabel="per-episode sum")
+    right.legend(fontsize="small")
+    return np.array([left, right], dtype=object)
+
+
+CANDIDATE_STYLES = (("search", "."), ("baseline", "k_"), ("reevaluation", "rx"))
+"""How each phase of a reference update's fitness episodes (``candidates.csv``) is drawn."""
+
+
+def plot_update_fitness(candidates: pd.DataFrame, ax: Axes | None = None) -> Axes:
+    """Every fitness episode of a run's reference updates (Algorithm 1 and Algorithm 2) at the
+    training step of its update: the optimizer's candidates, the current reference's baseline and
+    the paired re-evaluations."""
+    ax = _axes(ax)
+    for phase, style in CANDIDATE_STYLES:
+        rows = candidates[candidates["phase"] == phase]
+        ax.plot(rows["step"], rows["fitness"], style, alpha=0.5, label=phase)
+    ax.set(xlabel="training step of the update", ylabel="fitness (episode reward)")
+    ax.legend()
     return ax
 
 
@@ -155,7 +227,7 @@ def plot_reward_constituents(shares: pd.DataFrame, ax: Axes | None = None) -> Ax
 
 
 def plot_aggregates(table: pd.DataFrame, scores: Mapping[int, np.ndarray], axes=None) -> np.ndarray:
-    """Aggregates across terrains (``analysis.aggregates``): left, each group's IQM of the
+    """Aggregates across terrains (``claims.aggregates``): left, each group's IQM of the
     normalised final reward with its 95 % interval and each comparison's probability of
     improvement; right, the performance profiles (share of runs above τ). Returns the axes."""
     if axes is None:
@@ -262,7 +334,7 @@ def plot_not_yet_run(ax: Axes, missing: list[str], what: str = "") -> Axes:
     return ax
 
 
-# -- §4.6 walking performance (Figs. 6-9) ------------------------------------------------------
+# -- §4.6 walking performance (Fig. 6, Fig. 7, Fig. 8, Fig. 9) -----------------------------------
 # The panels take traces: mappings of per-step arrays as ``evaluation.evaluate_run`` returns
 # them (``time_s``, ``roll_pitch_yaw_rad``, ``power_w``, ``wsm_m``, ...), one per condition.
 
@@ -410,7 +482,7 @@ def plot_foot_paths(
     ax: Axes | None = None,
 ) -> Axes:
     """Fig. 6(e)/(l): foot x against z relative to each leg's hip (abduction axis) in the base
-    frame (``feet_m`` (n, 4, 3), ``evaluation.foot_positions_in_hip_frames``) from ``start_s``
+    frame (``feet_m`` (n, 4, 3), ``measures.foot_positions_in_hip_frames``) from ``start_s``
     on; with ``reference``, its foot path in the same frame, dashed. Returns the Axes."""
     ax = _axes(ax)
     feet = np.asarray(feet_m, dtype=float)

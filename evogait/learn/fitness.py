@@ -28,12 +28,12 @@ import torch
 from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.vec_env import DummyVecEnv
 
-from .env import QuadrupedEnv
-from .experiments import RunConfig
-from .reference import ReferenceGenerator
+from evogait.gait.reference import ReferenceGenerator
+from evogait.learn.config import RunConfig
+from evogait.sim.env import QuadrupedEnv
 
 if TYPE_CHECKING:
-    from .training import Team
+    from evogait.learn.team import Team
 
 Policy = Callable[[np.ndarray], np.ndarray]
 """Observation to action, for one environment."""
@@ -249,7 +249,7 @@ _WORKER: dict[str, Any] = {}
 
 def _start_worker(config: RunConfig) -> None:
     """A worker's simulator and frozen actor (one torch thread, as the trainer's)."""
-    from .training import base_reference, fitness_env_config, make_model
+    from evogait.learn.model import base_reference, fitness_env_config, make_model
 
     torch.set_num_threads(config.torch_threads)
     base = base_reference(config)

@@ -1,0 +1,343 @@
+"""The study's reader of the results store: a run's episodes, its final reward and success, Fig. 5's
+curves, Fig. 11's shares, Table 5, and ``StudyData``, the tables the claims are judged on.
+
+Definitions used throughout (also in docs/interpretations.md):
+
+- *final reward* of a run: the mean return of the training episodes that end in the last 20 %
+  of its training steps (episodes cut at checkpoints excluded), the "average reward" of §4.2-4.5.
+- *success on a terrain*: in that same window, at least 80 % of the episodes reach the time
+  limit and the mean forward speed is at least half the desired speed.
+- *reward ceiling* of a run: the return of a perfect episode, every step at the desired speed
+  with a level body and no penalty: episode steps × (ω_v·V_d + ω_b) (Table 1). Gains are
+  measured in units of it, so they cannot explode when a baseline is near zero.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from evogait import paper
+from evogait.learn.config import PROFILES, RunConfig, make_run_config
+from evogait.sim.rewards import RewardWeights
+from evogait.sim.terrain import DEFAULT_H_READING
+from evogait.store import RunFolder, read_json, results_root
+from evogait.study.experiments import study_grid
+from evogait.study.stats import mean_interval
+
+FINAL_WINDOW = 0.2
+"""Share of the training steps, at the end, over which the final reward is averaged."""
+
+
+SUCCESS_SURVIVAL = 0.8
+
+
+SUCCESS_SPEED_FRACTION = 0.5
+"""A run succeeds when ``SUCCESS_SURVIVAL`` of its final-window episodes reach the time limit
+at a mean speed of at least ``SUCCESS_SPEED_FRACTION`` of V_d."""
+
+
+def run_episodes(config: RunConfig, root=None) -> pd.DataFrame | None:
+    """The episodes of a complete run, labelled with its group, terrain, seed; None if absent."""
+    folder = RunFolder(root, config.run_id)
+    if not folder.complete:
+        return None
+    episodes = folder.episodes()
+    return episodes.assign(
+        group=config.group, terrain=config.terrain, seed=config.seed, algorithm=config.algorithm
+    )
+
+
+def final_window(episodes: pd.DataFrame, total_steps: int) -> pd.DataFrame:
+    """Episodes ending in the last ``FINAL_WINDOW`` of training, cut episodes excluded."""
+    late = episodes["end_step"] > (1 - FINAL_WINDOW) * total_steps
+    window = episodes[late & (episodes["termination_reason"] != "cut")]
+    return window if len(window) else episodes[late]
+
+
+def _final_reward(episodes: pd.DataFrame, config: RunConfig) -> float:
+    return float(final_window(episodes, config.schedule.total_steps)["return"].mean())
+
+
+def final_reward(config: RunConfig, root=None) -> float | None:
+    """The run's final reward (module docstring), or None when the run is not complete."""
+    episodes = run_episodes(config, root)
+    return None if episodes is None else _final_reward(episodes, config)
+
+
+def mean_final_reward(
+    group: int, terrain: str, profile: str, seeds: Iterable[int], root=None, **choices
+) -> float | None:
+    """The mean final reward over the given seeds' complete runs; None when none is complete."""
+    found = [
+        final_reward(make_run_config(group, terrain, s, profile, **choices), root) for s in seeds
+    ]
+    values = [v for v in found if v is not None]
+    return float(np.mean(values)) if values else None
+
+
+def _success(episodes: pd.DataFrame, config: RunConfig) -> bool:
+    w = final_window(episodes, config.schedule.total_steps)
+    survived = np.mean(w["termination_reason"] == "timeout")
+    speed = w["mean_speed_m_s"].mean()
+    return bool(
+        survived >= SUCCESS_SURVIVAL
+        and speed >= SUCCESS_SPEED_FRACTION * config.env.desired_speed_m_s
+    )
+
+
+def succeeded(config: RunConfig, root=None) -> bool | None:
+    """Success on the run's terrain (module docstring), or None when not complete."""
+    episodes = run_episodes(config, root)
+    return None if episodes is None else _success(episodes, config)
+
+
+def reward_ceiling(config: RunConfig, steps: int | None = None) -> float:
+    """The return of a perfect episode of ``steps`` (default: a training episode): ω_v·V_d for
+    R_v = min(V_d, V_c) plus ω_b for R_b ≤ 1 at every step; every other term of Table 1 is a
+    penalty (≤ 0)."""
+    w = RewardWeights()
+    steps = config.env.episode_steps if steps is None else steps
+    return steps * (w.velocity * config.env.desired_speed_m_s + w.base_motion)
+
+
+def final_fitness(folder: RunFolder) -> float | None:
+    """Fitness of the reference in force after the run's last update; None for a run without
+    updates. Under the ``paired`` rule it is the mean of that reference's re-evaluation episodes
+    (the accepted candidate's, or the kept reference's), from the update's shared fresh starts,
+    which depend only on the run's seed and the update's number, so two groups' runs of one seed
+    are compared from the same starts; under the ``paper`` rule, the one episode that decided
+    (the best candidate's search episode, or the baseline)."""
+    updated = [u for u in folder.references() if "baseline_fitness" in u]
+    if not updated:
+        return None
+    last = updated[-1]
+    accepted = bool(last.get("accepted", False))
+    if last.get("selection") != "paired":
+        return float(last["best_fitness"] if accepted else last["baseline_fitness"])
+    candidates = folder.candidates()
+    looked_again = candidates[
+        (candidates["update"] == last["update"]) & (candidates["phase"] == "reevaluation")
+    ]
+    means = looked_again.groupby("candidate")["fitness"].mean()
+    return float(means.drop(-1).max() if accepted else means[-1])
+
+
+def training_curve(configs: Iterable[RunConfig], root=None, bins: int = 40) -> pd.DataFrame | None:
+    """Episode return against training step for runs that differ only in seed: per step bin the
+    mean over seeds (each seed's mean in the bin) and a 95 % bootstrap interval across seeds."""
+    configs = list(configs)
+    per_seed = []
+    for c in configs:
+        e = run_episodes(c, root)
+        if e is None:
+            continue
+        edges = np.linspace(0, c.schedule.total_steps, bins + 1)
+        e = e.assign(bin=np.clip(np.digitize(e["end_step"], edges) - 1, 0, bins - 1))
+        per_seed.append(e.groupby("bin")["return"].mean().rename(c.seed))
+    if not per_seed:
+        return None
+    table = pd.concat(per_seed, axis=1)
+    step = (table.index + 0.5) * configs[0].schedule.total_steps / bins
+    rows = [
+        {
+            "step": s,
+            "mean": np.nanmean(v),
+            **dict(zip(("low", "high"), mean_interval(v[~np.isnan(v)]), strict=True)),
+            "seeds": int(np.sum(~np.isnan(v))),
+        }
+        for s, v in zip(step, table.to_numpy(), strict=True)
+    ]
+    return pd.DataFrame(rows)
+
+
+def group_curves(
+    groups: Iterable[int], terrains: Iterable[str], profile: str, seeds: Iterable[int], root=None
+) -> dict[str, dict[int, pd.DataFrame]]:
+    """Fig. 5: per terrain, each group's ``training_curve`` over ``seeds``; a group none of whose
+    runs on a terrain is complete in the store is left out of that terrain's."""
+    groups, seeds = list(groups), list(seeds)
+    curves = {}
+    for terrain in terrains:
+        found = {
+            g: training_curve([make_run_config(g, terrain, s, profile) for s in seeds], root)
+            for g in groups
+        }
+        curves[terrain] = {g: c for g, c in found.items() if c is not None}
+    return curves
+
+
+def fig11_steps(config: RunConfig) -> int:
+    """Fig. 11's window: "the first 200,000 training steps" of the paper's 1M, the same fraction
+    of this run's steps."""
+    return round(config.schedule.total_steps * paper.FIG11_STEPS / PROFILES["paper"].total_steps)
+
+
+def reward_constituents(config: RunConfig, root=None, bins: int = 20) -> pd.DataFrame | None:
+    """Fig. 11: each weighted reward term's share of the total absolute reward, per step bin
+    of the first ``fig11_steps`` steps."""
+    e = run_episodes(config, root)
+    return None if e is None else _constituent_shares(e, fig11_steps(config), bins)
+
+
+def _constituent_shares(e: pd.DataFrame, window_steps: int, bins: int = 20) -> pd.DataFrame:
+    """The shares of the episodes that end within the first ``window_steps`` steps."""
+    terms = [c for c in e.columns if c.startswith("reward_")]
+    e = e[e["end_step"] <= window_steps]
+    edges = np.linspace(0, window_steps, bins + 1)
+    e = e.assign(bin=np.clip(np.digitize(e["end_step"], edges) - 1, 0, bins - 1))
+    sums = e.groupby("bin")[terms].sum().abs()
+    shares = sums.div(sums.sum(axis=1), axis=0)
+    shares.index = (shares.index + 0.5) * window_steps / bins
+    shares.index.name = "step"
+    return shares.rename(columns=lambda c: c.removeprefix("reward_"))
+
+
+def table5(profile: str, seeds: Iterable[int], root=None) -> pd.DataFrame:
+    """Table 5: final reward of DDPG, TD3 and SAC in group 2 on flat ground, ours beside the
+    paper's, mean over the seeds that exist."""
+    seeds = list(seeds)
+    rows = []
+    for algorithm in ("ddpg", "td3", "sac"):
+        found = [
+            final_reward(make_run_config(2, "flat", s, profile, algorithm), root) for s in seeds
+        ]
+        values = [v for v in found if v is not None]
+        rows.append(
+            {
+                "algorithm": algorithm.upper(),
+                "paper_reward": paper.TABLE5_REWARDS[algorithm],
+                "our_reward": float(np.mean(values)) if values else None,
+                "seeds": len(values),
+                "profile": profile,
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+# -- what the claims are judged on -----------------------------------------------------------
+RUN_KEYS = ("group", "terrain", "algorithm", "desired_speed_m_s", "pushes", "seed", "h_reading")
+"""Columns that identify a run of the study grid in ``StudyData.runs`` and ``.walks``."""
+
+
+RUN_COLUMNS = (
+    "final_reward",
+    "reward_ceiling",
+    "success",
+    "final_fitness",
+    "fitness_ceiling",
+    "early_largest",
+    "late_top_two",
+)
+
+
+WALK_COLUMNS = ("test_pushes", "episode", "fell", "average_speed_m_s", "mean_power_w", "mean_wsm_m")
+
+
+def _run_keys(config: RunConfig) -> dict[str, Any]:
+    return {
+        "group": config.group,
+        "terrain": config.terrain,
+        "algorithm": config.algorithm,
+        "desired_speed_m_s": config.env.desired_speed_m_s,
+        "pushes": config.env.pushes,
+        "seed": config.seed,
+        "h_reading": config.h_reading,
+    }
+
+
+@dataclass
+class StudyData:
+    """Everything the claims are judged on, as tables (hand-made in the tests).
+
+    ``runs``: one row per complete run (``RUN_KEYS``, ``RUN_COLUMNS``).
+    ``walks``: one row per walking-test episode (``RUN_KEYS``, ``WALK_COLUMNS`` and the counts
+    of terrain features passed, ``measures.FEATURE_COUNTS``).
+    ``parallel``: §4.7's measurement per terrain ({"single_s", "parallel_s", "agents"}).
+    """
+
+    profile: str
+    runs: pd.DataFrame
+    walks: pd.DataFrame = field(default_factory=pd.DataFrame)
+    parallel: dict[str, dict[str, Any]] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        """Empty tables still have their columns, so every judge can select from them; rows
+        that name no h reading are of the default one."""
+        for name, columns in (("runs", RUN_COLUMNS), ("walks", WALK_COLUMNS)):
+            table = getattr(self, name)
+            if table.empty:
+                setattr(self, name, pd.DataFrame(columns=[*RUN_KEYS, *columns]))
+            elif "h_reading" not in table:
+                setattr(self, name, table.assign(h_reading=DEFAULT_H_READING))
+
+    def of_h_reading(self, reading: str) -> StudyData:
+        """The runs and walks of one h reading only, labelled as the default reading, so that
+        the judges (which select the default) judge that reading's runs."""
+
+        def only(table: pd.DataFrame) -> pd.DataFrame:
+            kept = table[table["h_reading"] == reading]
+            return kept.assign(h_reading=DEFAULT_H_READING)
+
+        return StudyData(self.profile, only(self.runs), only(self.walks), {})
+
+
+def parallel_table_path(profile: str, root=None) -> Path:
+    """Where §4.7's measurement of a profile is recorded."""
+    return results_root(root) / "tables" / f"parallel_{profile}.json"
+
+
+def _run_row(config: RunConfig, root) -> dict[str, Any] | None:
+    folder = RunFolder(root, config.run_id)
+    episodes = run_episodes(config, root)
+    if episodes is None:
+        return None
+    shares = _constituent_shares(episodes, fig11_steps(config))
+    fitness_steps = config.update.fitness_steps if config.update is not None else None
+    return {
+        **_run_keys(config),
+        "run_id": config.run_id,
+        "final_reward": _final_reward(episodes, config),
+        "reward_ceiling": reward_ceiling(config),
+        "success": _success(episodes, config),
+        "final_fitness": final_fitness(folder),
+        "fitness_ceiling": None if fitness_steps is None else reward_ceiling(config, fitness_steps),
+        "early_largest": None if shares.empty else shares.iloc[0].idxmax(),
+        "late_top_two": None
+        if shares.empty
+        else ",".join(sorted(shares.iloc[-1].nlargest(2).index)),
+    }
+
+
+def study_data(profile: str, seeds: Iterable[int], root=None) -> StudyData:
+    """The study grid's complete runs, their walking tests and §4.7's measurement, from the
+    store (``evaluation.STUDY_WALKING_TEST`` / ``STUDY_PUSH_TEST`` records)."""
+    from evogait.study.evaluation import STUDY_PUSH_TEST, STUDY_WALKING_TEST, walking_record
+
+    runs, walks = [], []
+    for config in study_grid(profile, tuple(seeds)):
+        row = _run_row(config, root)
+        if row is None:
+            continue
+        runs.append(row)
+        tests = {s.name(config): s for s in (STUDY_WALKING_TEST, STUDY_PUSH_TEST)}
+        for settings in tests.values():  # the pushes run meets pushes in both: one test
+            record = walking_record(config, root, settings, compute=False)
+            if record is None:
+                continue
+            for i, episode in enumerate(record["per_episode"]):
+                walks.append(
+                    {**_run_keys(config), "test_pushes": record["pushes"], "episode": i, **episode}
+                )
+    path = parallel_table_path(profile, root)
+    return StudyData(
+        profile,
+        pd.DataFrame(runs),
+        pd.DataFrame(walks),
+        read_json(path) if path.exists() else {},
+    )

@@ -1,0 +1,53 @@
+"""The study's grid: which runs of Table 3's groups, on which terrains, each claim of the paper
+needs, in the order a campaign trains them."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from evogait.learn.config import RunConfig, make_run_config
+from evogait.paper import FIG5_TERRAINS
+
+UPDATE_RULE_TERRAINS = ("flat", "up_downslope")
+"""§4.4 compares the update rules (groups 2, 3, 4) on these two terrains."""
+
+
+SPEED_TRACKING_SPEEDS_M_S = (0.5, 1.5, 2.5)
+"""§4.6's desired speeds."""
+
+
+WALKING_TERRAINS = ("flat", "upslope_downstairs")
+"""§4.6 evaluates walking (Fig. 6) on these terrains."""
+
+
+H_READING_TERRAINS = ("up_downstairs", "upstairs_downslope")
+"""The ascents of stairs on which groups 1 and 2 are trained again with Fig. 4's h read as a
+flight's rise (``terrain.H_READINGS``)."""
+
+
+def study_grid(profile: str, seeds: tuple[int, ...] = (0,)) -> list[RunConfig]:
+    """Every run the study needs, ordered by claim so that a campaign fills the claims table one
+    claim at a time with every seed: groups 1 and 2 on the Fig. 5 terrains (§4.3, the central
+    claim) and again on the stairs with h read as a flight's rise (``H_READING_TERRAINS``),
+    groups 0 and 5 there (§4.2, §4.5; Figs. 5b-e, 8-9, 11), groups 3 and 4 on the
+    update-rule terrains (§4.4, Fig. 5f), DDPG and TD3 in group 2 on flat ground (Table 5), and
+    group 2 at 1.5 and 2.5 m/s and with pushes (§4.6, Fig. 6b-g)."""
+    blocks: list[Callable[[int], list[RunConfig]]] = [
+        lambda s: [make_run_config(g, t, s, profile) for g in (1, 2) for t in FIG5_TERRAINS],
+        lambda s: [
+            make_run_config(g, t, s, profile, h_reading="flight")
+            for g in (1, 2)
+            for t in H_READING_TERRAINS
+        ],
+        lambda s: [make_run_config(g, t, s, profile) for g in (0, 5) for t in FIG5_TERRAINS],
+        lambda s: [make_run_config(g, t, s, profile) for g in (3, 4) for t in UPDATE_RULE_TERRAINS],
+        lambda s: [make_run_config(2, "flat", s, profile, a) for a in ("ddpg", "td3")],
+        lambda s: [
+            *(
+                make_run_config(2, "flat", s, profile, desired_speed_m_s=v)
+                for v in SPEED_TRACKING_SPEEDS_M_S[1:]
+            ),
+            make_run_config(2, "flat", s, profile, pushes=True),
+        ],
+    ]
+    return [config for block in blocks for seed in seeds for config in block(seed)]

@@ -1,0 +1,101 @@
+"""§4.7 measured on this machine (Fig. 10's parallel training): one run trained by 1, 2 and 4
+agents, its wall times and speed-ups, and Amdahl's law from the measured serial fraction."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from evogait import paper
+from evogait.learn.config import make_run_config
+from evogait.learn.training import train
+from evogait.store import read_json, results_root, write_json
+from evogait.study.data import parallel_table_path
+from evogait.study.stats import amdahl_speed_up, measured_serial_fraction
+
+MEASURED_AGENTS = (1, 2, 4)
+"""§4.7's measurement on a 2-core machine: one process, one agent per core, and 4 agents
+time-sliced (those the profile's steps can be shared by)."""
+
+
+def parallel_store(profile: str, root=None) -> Path:
+    """The store of §4.7's measurement: its own, so that its single-process run is trained beside
+    the parallel ones (the grid's run of the same id was timed beside other runs)."""
+    return results_root(root) / "parallel" / profile
+
+
+def measure_parallel(
+    profile: str,
+    terrain: str = "flat",
+    seed: int = 0,
+    agents: tuple[int, ...] = MEASURED_AGENTS,
+    root=None,
+    progress: bool = True,
+) -> pd.DataFrame:
+    """§4.7 on this machine: group 2 on ``terrain`` trained to the profile's steps by one process
+    and by each count of ``agents``, one after another, into ``parallel_store`` (a run already
+    complete there is read, not retrained). Per count: wall time, steps/s, speed-up, final
+    reward, the time in reference updates and its speed-up (the agents share their fitness
+    episodes), the efficiency of the training outside them (its single-process time over N
+    times its time with N agents) and the CPU. The serial fraction is the one that the speed-up
+    of the most agents run side by side implies (``measured_serial_fraction``); Amdahl's law
+    from it gives each count's speed-up and the paper's 10 agents' (a projection).
+
+    Records the claims' input, ``tables/parallel_<profile>.json``: the most agents that this
+    machine's cores run side by side against one process."""
+    store = parallel_store(profile, root)
+    rows = []
+    cpus: set[str] = set()
+    for n in agents:
+        try:
+            config = make_run_config(2, terrain, seed, profile, agents=n)
+        except ValueError as e:  # the profile's steps cannot be shared by n agents
+            print(f"{n} agents left out: {e}")
+            continue
+        folder = train(config, store, progress)
+        summary = folder.summary()
+        run_cpus = {s["machine"]["processor"] for s in folder.provenance()["sessions"]}
+        cpus |= run_cpus
+        rows.append(
+            {
+                "agents": n,
+                "wall_time_s": summary["wall_time_s"],
+                "steps_per_s": summary["training_steps"] / summary["wall_time_s"],
+                "final_reward": summary["mean_return_last_10"],
+                "reference_update_s": summary.get("reference_update_s"),
+                "cpu": ", ".join(sorted(run_cpus)),
+                "run_id": config.run_id,
+            }
+        )
+    table = pd.DataFrame(rows).set_index("agents")
+    single = table.loc[1]
+    table["speed_up"] = single["wall_time_s"] / table["wall_time_s"]
+    table["reference_update_speed_up"] = single["reference_update_s"] / table["reference_update_s"]
+    rest = table["wall_time_s"] - table["reference_update_s"]
+    table["rest_efficiency"] = rest.loc[1] / (table.index * rest)
+    measured: dict[str, Any] = {
+        "single_s": float(single["wall_time_s"]),
+        "seeds": 1,
+        "same_cpu": len(cpus) == 1,
+        "cores": os.cpu_count(),
+    }
+    side_by_side = [n for n in table.index if 1 < n <= (os.cpu_count() or 1)]
+    if side_by_side:
+        n = max(side_by_side)
+        serial = measured_serial_fraction(float(table.loc[n, "speed_up"]), n)
+        table["amdahl_speed_up"] = amdahl_speed_up(serial, table.index)
+        measured |= {
+            "agents": n,
+            "parallel_s": float(table.loc[n, "wall_time_s"]),
+            "serial_fraction": serial,
+            "projected_speed_up": {
+                str(paper.PARALLEL_AGENTS): amdahl_speed_up(serial, paper.PARALLEL_AGENTS)
+            },
+        }
+    path = parallel_table_path(profile, root)
+    recorded = read_json(path) if path.exists() else {}
+    write_json(path, {**recorded, terrain: measured})
+    return table

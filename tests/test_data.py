@@ -1,0 +1,81 @@
+"""``study.data``, the study's reader of the store: the final window, Fig. 11's window and
+Fig. 5's curves per group and terrain."""
+
+import pandas as pd
+import pytest
+
+from evogait.learn.config import make_run_config
+from evogait.store import RunFolder, write_json, write_table
+from evogait.study import data
+
+
+def test_final_window_keeps_late_uncut_episodes():
+    episodes = pd.DataFrame(
+        {
+            "end_step": [100, 850, 900, 1000],
+            "termination_reason": ["timeout", "cut", "fall", "timeout"],
+            "return": [1.0, 2.0, 3.0, 4.0],
+        }
+    )
+    window = data.final_window(episodes, total_steps=1000)
+    assert list(window["return"]) == [3.0, 4.0]
+
+
+def test_fig11_reads_the_first_fifth_of_the_steps():
+    """Fig. 11's data are "the first 200,000 training steps" of 1M: 30,000 of a quick run."""
+    config = make_run_config(2, "flat", 0, "quick")
+    assert data.fig11_steps(config) == 30_000
+    episodes = pd.DataFrame(
+        {
+            "end_step": [1_000, 29_000, 31_000, 150_000],
+            "reward_velocity": [0.0, 1.0, 5.0, 5.0],
+            "reward_unexpected_contact": [-3.0, -1.0, 0.0, 0.0],
+        }
+    )
+    shares = data._constituent_shares(episodes, data.fig11_steps(config), bins=2)
+    assert list(shares.index) == [7_500, 22_500]
+    assert shares.loc[7_500].to_dict() == {"velocity": 0.0, "unexpected_contact": 1.0}
+    assert shares.loc[22_500].to_dict() == {"velocity": 0.5, "unexpected_contact": 0.5}
+
+
+def test_group_curves_hold_each_terrains_complete_groups(smoke_store):
+    root, config = smoke_store  # group 2 on flat ground, complete
+    curves = data.group_curves((1, 2), ("flat", "slope_15"), "smoke", [config.seed], root)
+    assert list(curves) == ["flat", "slope_15"]
+    assert list(curves["flat"]) == [2] and curves["slope_15"] == {}
+    curve = curves["flat"][2]
+    assert curve.equals(data.training_curve([config], root))
+    assert (curve["seeds"] == 1).all() and curve["step"].is_monotonic_increasing
+
+
+def _updated_run(tmp_path, selection: str, accepted: bool) -> RunFolder:
+    """A run folder whose one update searched (best search episode 9.0 against a baseline of
+    2.0) and, under ``paired``, looked again at the kept reference (-1) and two candidates."""
+    folder = RunFolder(tmp_path / selection / str(accepted), "g2-flat-sac-s0-quick-0")
+    folder.path.mkdir(parents=True)
+    update = {"update": 1, "selection": selection, "accepted": accepted}
+    update |= {"baseline_fitness": 2.0, "best_fitness": 9.0}
+    write_json(folder.file(RunFolder.REFERENCES), [update])
+    rows = [(1, "baseline", -1, 2.0), (1, "search", 0, 9.0), (1, "search", 1, 5.0)]
+    rows += [(1, "reevaluation", c, f) for c, f in ((-1, 3.0), (-1, 4.0), (0, 6.0), (0, 7.0))]
+    rows += [(1, "reevaluation", 1, f) for f in (5.0, 7.0)]
+    columns = ("update", "phase", "candidate", "fitness")
+    write_table(
+        folder.file(RunFolder.CANDIDATES), [dict(zip(columns, r, strict=True)) for r in rows]
+    )
+    return folder
+
+
+@pytest.mark.parametrize(
+    ("selection", "accepted", "fitness"),
+    [
+        ("paired", True, 6.5),  # the accepted candidate's re-evaluation mean (the best mean)
+        ("paired", False, 3.5),  # the kept reference's re-evaluation mean
+        ("paper", True, 9.0),  # the best search episode that beat the baseline
+        ("paper", False, 2.0),  # the baseline episode
+    ],
+)
+def test_final_fitness_is_the_fitness_of_the_reference_in_force(
+    tmp_path, selection, accepted, fitness
+):
+    assert data.final_fitness(_updated_run(tmp_path, selection, accepted)) == fitness
