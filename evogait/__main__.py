@@ -1,4 +1,5 @@
-"""Command line: ``python -m evogait train|runs|evaluate|claims|reproduce|report`` (``--help``)."""
+"""Command line: ``python -m evogait train|runs|evaluate|export|claims|reproduce|report``
+(``--help``)."""
 
 from __future__ import annotations
 
@@ -140,6 +141,17 @@ def main(argv: list[str] | None = None) -> int:
         help="keep the result in the store (walking/<run id>/test-*.json), or read it from there "
         "when the same test of the same policy is already recorded",
     )
+    p_export = sub.add_parser(
+        "export",
+        help="write a stored run's controller (ONNX actor, reference, manifest) into a folder "
+        "that runs without torch or PyBullet (learn.controller.Controller)",
+        formatter_class=formatter,
+    )
+    p_export.add_argument("run_id", help="the run's id (python -m evogait runs lists them)")
+    p_export.add_argument(
+        "--out", default=None, help="the folder to write (default: <store>/controllers/<run id>)"
+    )
+    p_export.add_argument("--results", default=None, help="results store root (default: results/)")
     p_repro = sub.add_parser(
         "reproduce",
         help="train what the study's grid lacks, then render every notebook",
@@ -220,6 +232,13 @@ def main(argv: list[str] | None = None) -> int:
             except FileNotFoundError as e:
                 print(f"error: {e}", file=sys.stderr)
                 return 2
+        elif args.command == "export":
+            from evogait.store import results_root
+            from evogait.study.export import export_controller, stored_config
+
+            config = stored_config(args.run_id, args.results)
+            out = args.out or results_root(args.results) / "controllers" / args.run_id
+            print(f"controller of {args.run_id} in {export_controller(config, out, args.results)}")
         elif args.command == "runs":
             from evogait.store import list_runs
 

@@ -6,7 +6,13 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import evogait  # noqa: F401  (registers the environment)
-from evogait.sim.env import OBSERVATION_LAYOUT, EnvConfig, QuadrupedEnv, StandingReference
+from evogait.sim.env import (
+    OBSERVATION_LAYOUT,
+    EnvConfig,
+    QuadrupedEnv,
+    StandingReference,
+    Variation,
+)
 from evogait.sim.rewards import RewardWeights
 from evogait.sim.robot import GO1
 
@@ -276,3 +282,68 @@ def test_render_rgb_array():
     frame = env.render()
     assert frame.shape == (240, 320, 3) and frame.dtype == np.uint8 and frame.std() > 0
     env.close()
+
+
+def _after(env, steps: int, action: float = 0.0) -> dict:
+    env.reset(seed=0)
+    for _ in range(steps):
+        *_, info = env.step(np.full(12, action))
+    return info
+
+
+def test_variations_change_the_simulated_body(make_quadruped):
+    """Each ``Variation`` acts on what it names; at its default the environment is the
+    training's, and the config keeps the runs' ids (it is left out of ``to_dict``)."""
+    standing = _after(make_quadruped(), 50)["base_position_m"][2]
+    sagging = _after(make_quadruped(variation=Variation(pd_gain_scale=0.5)), 50)
+    assert sagging["base_position_m"][2] < standing - 0.01  # softer joints give way
+    weak = _after(make_quadruped(variation=Variation(torque_limit_scale=0.3)), 1, action=1.0)
+    assert np.max(np.abs(weak["torques_nm"])) == pytest.approx(0.3 * GO1.torque_limit_nm)
+    heavy = make_quadruped(variation=Variation(base_mass_scale=1.2))
+    heavy.reset(seed=0)
+    plain = make_quadruped()
+    plain.reset(seed=0)
+    assert heavy._link_masses[0] == pytest.approx(1.2 * plain._link_masses[0])
+    assert "variation" not in EnvConfig().to_dict()
+    assert EnvConfig(variation=Variation(riser_m=0.1)).to_dict()["variation"]["riser_m"] == 0.1
+
+
+def test_low_friction_lets_a_push_slide_the_standing_robot(make_quadruped):
+    slid = []
+    for friction in (1.0, 0.2):
+        variation = Variation(ground_friction=friction, push_direction="lateral")
+        env = make_quadruped(pushes=True, push_force_range_n=(60.0, 60.0), variation=variation)
+        slid.append(abs(_after(env, 100)["base_position_m"][1]))
+    assert slid[0] < 0.1 < 0.5 < slid[1]
+
+
+def test_lateral_pushes_point_across_the_robot(make_quadruped):
+    env = make_quadruped(
+        pushes=True,
+        push_force_range_n=(120.0, 120.0),
+        variation=Variation(push_direction="lateral"),
+    )
+    env.reset(seed=3)
+    for _ in range(60):
+        *_, info = env.step(np.zeros(12))
+    assert info["push_force_n"][0] == 0.0 and abs(info["push_force_n"][1]) == 120.0
+
+
+def test_a_riser_of_another_height_builds_the_stairs_with_it(make_quadruped):
+    env = make_quadruped(terrain="stairs_up", variation=Variation(riser_m=0.05))
+    (first, *_) = env.terrain.features()
+    assert env.terrain.height_m(first.x_start_m + 0.01) == pytest.approx(0.05)
+
+
+@pytest.mark.parametrize(
+    ("changes", "message"),
+    [
+        ({"ground_friction": 5.0}, r"ground_friction must be in \[0.1, 2.0\]"),
+        ({"riser_m": 0.5}, r"riser_m must be in \[0.02, 0.25\] m"),
+        ({"push_direction": "up"}, "unknown push_direction 'up'; choose one of"),
+        ({"gravity": 1.0}, "unknown conditions \\['gravity'\\]; EnvConfig fields"),
+    ],
+)
+def test_bad_variations_are_clear_errors(changes, message):
+    with pytest.raises(ValueError, match=message):
+        EnvConfig().varied(**changes)

@@ -10,7 +10,7 @@ interface (a fixed standing pose by default), so the reference generator plugs i
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any, Protocol
 
 import gymnasium as gym
@@ -19,7 +19,7 @@ import numpy as np
 from evogait.sim._pybullet import connect_direct, pybullet
 from evogait.sim.rewards import RewardShape, RewardWeights, StepMeasurements, weighted_reward_terms
 from evogait.sim.robot import LEG_NAMES, NUM_JOINTS, RobotSpec, get_robot
-from evogait.sim.terrain import DEFAULT_H_READING, Terrain, get_terrain
+from evogait.sim.terrain import DEFAULT_H_READING, FRICTION, Terrain, get_terrain
 
 GRAVITY_M_S2 = 9.81
 OBSERVATION_DIMS = (37, 49)
@@ -59,6 +59,51 @@ class StandingReference:
 
     def stance(self) -> np.ndarray:
         return np.ones(len(LEG_NAMES), dtype=bool)
+
+
+PUSH_DIRECTIONS = ("any", "lateral")
+"""Where a push points: any horizontal direction (§4.6), or straight across the robot (±y)."""
+
+
+@dataclass(frozen=True)
+class Variation:
+    """Conditions beyond those a policy trains under, for walking tests outside them (the
+    robustness map); every field at its default is the training condition, and each has a
+    validated range (``VARIATION_RANGES``)."""
+
+    ground_friction: float = FRICTION
+    """Lateral friction coefficient of every terrain surface (the feet keep theirs, 1.0)."""
+    base_mass_scale: float = 1.0
+    """The trunk's mass and inertia × this (the observation still divides contact forces by the
+    nominal weight, as a robot that does not know its load would)."""
+    torque_limit_scale: float = 1.0
+    """The motors' torque limit (Table 2's 33.5 N·m) × this."""
+    pd_gain_scale: float = 1.0
+    """Both PD gains of Eq. (11), kp and kd, × this."""
+    riser_m: float | None = None
+    """Every riser (and a combined terrain's slope, two risers per l1) at this height instead of
+    the h reading's (``terrain.RISER_RANGE_M``)."""
+    push_direction: str = "any"
+    """``PUSH_DIRECTIONS``: where §4.6's pushes point."""
+
+    def __post_init__(self):
+        for name, (low, high) in VARIATION_RANGES.items():
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and low <= value <= high):
+                raise ValueError(f"{name} must be in [{low}, {high}], got {value!r}")
+        if self.push_direction not in PUSH_DIRECTIONS:
+            raise ValueError(
+                f"unknown push_direction {self.push_direction!r}; choose one of {PUSH_DIRECTIONS}"
+            )
+
+
+VARIATION_RANGES = {
+    "ground_friction": (0.1, 2.0),
+    "base_mass_scale": (0.5, 1.5),
+    "torque_limit_scale": (0.3, 1.5),
+    "pd_gain_scale": (0.5, 1.5),
+}
+"""The validated range of each numeric ``Variation`` (``riser_m``'s: ``terrain.RISER_RANGE_M``)."""
 
 
 @dataclass(frozen=True)
@@ -101,6 +146,8 @@ class EnvConfig:
     """A push starts every period and lasts half of it (1 s on, 1 s off)."""
     reward_weights: RewardWeights = field(default_factory=RewardWeights)
     reward_shape: RewardShape = field(default_factory=RewardShape)
+    variation: Variation = field(default_factory=Variation)
+    """Conditions outside training (walking tests only); the default is the training's."""
 
     def __post_init__(self):
         if self.observation_dim not in OBSERVATION_DIMS:
@@ -108,7 +155,7 @@ class EnvConfig:
                 f"observation_dim must be one of {OBSERVATION_DIMS}, got {self.observation_dim}"
             )
         get_robot(self.robot)
-        get_terrain(self.terrain, self.h_reading)
+        get_terrain(self.terrain, self.h_reading, self.variation.riser_m)
         for name in ("control_period_s", "substeps", "episode_steps", "action_scale_rad"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
@@ -121,12 +168,28 @@ class EnvConfig:
         return self.control_period_s / self.substeps
 
     def to_dict(self) -> dict[str, Any]:
-        """The fields; ``h_reading`` only when it is not the default, so that the runs made
-        before it existed keep their ids."""
+        """The fields; ``h_reading`` and ``variation`` only when they are not the default, so
+        that the runs made before they existed keep their ids."""
         data = asdict(self)
         if self.h_reading == DEFAULT_H_READING:
             del data["h_reading"]
+        if self.variation == Variation():
+            del data["variation"]
         return data
+
+    def varied(self, **changes: Any) -> EnvConfig:
+        """This configuration with ``changes`` applied, each a field of ``EnvConfig`` or of its
+        ``Variation`` by name (validated as they are); an unknown name lists both kinds."""
+        own = set(self.__dataclass_fields__) - {"variation"}
+        varied = set(Variation.__dataclass_fields__)
+        unknown = set(changes) - own - varied
+        if unknown:
+            raise ValueError(
+                f"unknown conditions {sorted(unknown)}; EnvConfig fields: {sorted(own)}; "
+                f"Variation fields: {sorted(varied)}"
+            )
+        variation = replace(self.variation, **{k: v for k, v in changes.items() if k in varied})
+        return replace(self, variation=variation, **{k: v for k, v in changes.items() if k in own})
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> EnvConfig:
@@ -138,6 +201,14 @@ class EnvConfig:
         data = dict(data)
         data["reward_weights"] = RewardWeights(**data.get("reward_weights", {}))
         data["reward_shape"] = RewardShape(**data.get("reward_shape", {}))
+        variation = data.get("variation", {})
+        unknown = set(variation) - set(Variation.__dataclass_fields__)
+        if unknown:
+            raise ValueError(
+                f"unknown Variation fields {sorted(unknown)}; known: "
+                f"{sorted(Variation.__dataclass_fields__)}"
+            )
+        data["variation"] = Variation(**variation)
         if "push_force_range_n" in data:
             data["push_force_range_n"] = tuple(data["push_force_range_n"])
         return cls(**data)
@@ -200,7 +271,10 @@ class QuadrupedEnv(gym.Env):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.render_mode = render_mode
         self.robot: RobotSpec = get_robot(self.config.robot)
-        self.terrain: Terrain = get_terrain(self.config.terrain, self.config.h_reading)
+        variation = self.config.variation
+        self.terrain: Terrain = get_terrain(
+            self.config.terrain, self.config.h_reading, variation.riser_m
+        )
         self.reference: ReferenceGait = reference or StandingReference(self.robot)
         self._urdf = str(self.robot.urdf_path())
         self._client = connect_direct()
@@ -209,8 +283,9 @@ class QuadrupedEnv(gym.Env):
             [np.zeros(3), *(self.robot.legs.hip_position_m(i) for i in legs)]
         )
         """The base centre and the four abduction axes in the base frame (the fall test's)."""
-        self._kp = self.robot.kp_per_joint
-        self._kd = self.robot.kd_per_joint
+        self._kp = self.robot.kp_per_joint * variation.pd_gain_scale
+        self._kd = self.robot.kd_per_joint * variation.pd_gain_scale
+        self._torque_limit_nm = self.robot.torque_limit_nm * variation.torque_limit_scale
         self.action_space = gym.spaces.Box(-1.0, 1.0, (NUM_JOINTS,), dtype=np.float32)
         dim = self.config.observation_dim
         self.observation_space = gym.spaces.Box(
@@ -233,7 +308,10 @@ class QuadrupedEnv(gym.Env):
         c.setPhysicsEngineParameter(
             fixedTimeStep=self.config.substep_s, deterministicOverlappingPairs=1
         )
-        self.terrain.build(c)
+        ground = self.terrain.build(c)
+        if self.config.variation.ground_friction != FRICTION:
+            for body in ground:
+                c.changeDynamics(body, -1, lateralFriction=self.config.variation.ground_friction)
         height = float(self.terrain.height_m(0.0, 0.0))
         spawn = [
             0.0,
@@ -269,6 +347,14 @@ class QuadrupedEnv(gym.Env):
             [c.getDynamicsInfo(self._body, i)[0] for i in range(-1, c.getNumJoints(self._body))]
         )
         self._weight_n = self._link_masses.sum() * GRAVITY_M_S2
+        """The nominal weight, which the observation divides contact forces by."""
+        scale = self.config.variation.base_mass_scale
+        if scale != 1.0:
+            self._link_masses[0] *= scale
+            inertia = np.array(c.getDynamicsInfo(self._body, -1)[2]) * scale
+            c.changeDynamics(
+                self._body, -1, mass=float(self._link_masses[0]), localInertiaDiagonal=list(inertia)
+            )
 
     def _exclude_built_in_overlaps(self) -> None:
         """Self-collision is on, except between links that already touch in the standing pose:
@@ -340,6 +426,12 @@ class QuadrupedEnv(gym.Env):
         )
 
     @property
+    def joint_limits_rad(self) -> tuple[np.ndarray, np.ndarray]:
+        """(lower, upper) of the 12 joints in joint order [rad], as loaded from the robot's
+        URDF at the last reset: the range the PD targets are clipped to."""
+        return self._joint_lower.copy(), self._joint_upper.copy()
+
+    @property
     def base_position_m(self) -> np.ndarray:
         """The base's world position after the last reset or step [m]."""
         return self._state.base_position.copy()
@@ -381,7 +473,10 @@ class QuadrupedEnv(gym.Env):
         elif not self._push.any():
             magnitude = self.np_random.uniform(*self.config.push_force_range_n)
             angle = self.np_random.uniform(0.0, 2 * math.pi)
-            self._push = magnitude * np.array([math.cos(angle), math.sin(angle), 0.0])
+            if self.config.variation.push_direction == "lateral":
+                self._push = magnitude * np.array([0.0, math.copysign(1.0, math.sin(angle)), 0.0])
+            else:
+                self._push = magnitude * np.array([math.cos(angle), math.sin(angle), 0.0])
         return self._push
 
     def _simulate(self, target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -391,7 +486,7 @@ class QuadrupedEnv(gym.Env):
         n = self.config.substeps
         torques = np.empty((n, NUM_JOINTS))
         velocities = np.empty((n, NUM_JOINTS))
-        limit = self.robot.torque_limit_nm
+        limit = self._torque_limit_nm
         t0 = self._step * self.config.control_period_s
         for k in range(n):
             states = c.getJointStates(body, ids)

@@ -247,12 +247,24 @@ CATALOGUE: tuple[str, ...] = (
 _SLOPE_NAME = re.compile(r"slope_(\d+(?:\.\d+)?)")
 
 
-def get_terrain(name: str, h_reading: str = DEFAULT_H_READING) -> Terrain:
+RISER_RANGE_M = (0.02, 0.25)
+"""Risers a terrain may be built with instead of its h reading's (``get_terrain``'s ``riser_m``)."""
+
+
+def get_terrain(
+    name: str, h_reading: str = DEFAULT_H_READING, riser_m: float | None = None
+) -> Terrain:
     """The terrain called ``name``, its stairs and combined slopes built under ``h_reading``
-    (``H_READINGS``); an unknown name or reading is an error that lists the choices."""
+    (``H_READINGS``), or with risers of ``riser_m`` when given (within ``RISER_RANGE_M``); an
+    unknown name or reading is an error that lists the choices."""
     if h_reading not in H_READINGS:
         raise ValueError(f"unknown h_reading {h_reading!r}; choose one of {list(H_READINGS)}")
     riser = H_READINGS[h_reading]
+    if riser_m is not None:
+        low, high = RISER_RANGE_M
+        if not low <= riser_m <= high:
+            raise ValueError(f"riser_m must be in [{low}, {high}] m, got {riser_m!r}")
+        riser = float(riser_m)
     if name == "flat":
         return Terrain("flat", ())
     if name in COMBINED:

@@ -9,6 +9,7 @@ mass-weighted mean of every link's centre of mass read from PyBullet after each 
 from __future__ import annotations
 
 import hashlib
+import json
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
@@ -168,20 +169,25 @@ def walking_test(
     episodes: int = 10,
     duration_s: float = 20.0,
     pushes: bool | None = None,
+    conditions: Mapping[str, Any] | None = None,
+    first_seed: int = 0,
 ) -> dict[str, Any]:
     """The criterion for "it walks": deterministic policy episodes of ``duration_s`` at the
     run's desired speed, each from a differently perturbed standing pose (episode ``i`` uses
-    seed ``i``, so two runs tested alike meet the same pushes); falls, speed, mean power
-    (Eq. (12)) and mean WSM. ``pushes`` (None: the run's own setting) switches §4.6's pushes."""
+    seed ``first_seed + i``, so two runs tested alike meet the same pushes); falls, speed, mean
+    power (Eq. (12)) and mean WSM. ``pushes`` (None: the run's own setting) switches §4.6's
+    pushes; ``conditions`` change the environment (``EnvConfig.varied``: a terrain, a joint
+    noise, a ``Variation``) for a test outside the training conditions."""
     model, reference = load_policy(config, root)
     steps = round(duration_s / config.env.control_period_s)
     env_config = replace(config.env, initial_joint_noise_rad=EVALUATION_JOINT_NOISE_RAD)
     if pushes is not None:
         env_config = replace(env_config, pushes=bool(pushes))
-    terrain = get_terrain(env_config.terrain, env_config.h_reading)
+    env_config = env_config.varied(**(conditions or {}))
+    terrain = get_terrain(env_config.terrain, env_config.h_reading, env_config.variation.riser_m)
     measures = [
         walking_measures(rollout(model, reference, env_config, steps, seed=seed), terrain)
-        for seed in range(episodes)
+        for seed in range(first_seed, first_seed + episodes)
     ]
     speeds = [m["average_speed_m_s"] for m in measures]
     per_episode = (
@@ -199,6 +205,11 @@ def walking_test(
         "duration_s": duration_s,
         "desired_speed_m_s": config.env.desired_speed_m_s,
         "pushes": env_config.pushes,
+        **(
+            {"conditions": dict(conditions or {}), "first_seed": first_seed}
+            if conditions or first_seed
+            else {}
+        ),
         "falls": sum(m["fell"] for m in measures),
         "mean_speed_m_s": float(np.mean(speeds)),
         "speeds_m_s": [round(s, 3) for s in speeds],
@@ -224,6 +235,11 @@ class WalkingTestSettings:
     duration_s: float = 20.0
     pushes: bool | None = None
     """§4.6's pushes during the test; None: the run's own setting."""
+    conditions: tuple[tuple[str, Any], ...] = ()
+    """(name, value) changes of the environment outside the training conditions
+    (``EnvConfig.varied``); none for §4.6's tests."""
+    first_seed: int = 0
+    """Seed of the first episode (the others follow it)."""
 
     def __post_init__(self) -> None:
         if self.episodes < 1 or not self.duration_s > 0:
@@ -231,11 +247,17 @@ class WalkingTestSettings:
                 f"a walking test needs at least 1 episode of positive duration, got "
                 f"{self.episodes} × {self.duration_s} s"
             )
+        EnvConfig().varied(**dict(self.conditions))  # names and ranges are checked here
 
     def name(self, config: RunConfig) -> str:
-        """The record's file stem for ``config``: episodes, duration and the pushes it meets."""
+        """The record's file stem for ``config``: episodes, duration and the pushes it meets,
+        and a digest of the conditions and first seed when the test has any."""
         pushes = config.env.pushes if self.pushes is None else self.pushes
-        return f"test-e{self.episodes}-d{self.duration_s:g}s-{_pushes_tag(pushes)}"
+        stem = f"test-e{self.episodes}-d{self.duration_s:g}s-{_pushes_tag(pushes)}"
+        if not self.conditions and self.first_seed == 0:
+            return stem
+        blob = json.dumps([sorted(self.conditions), self.first_seed]).encode()
+        return f"{stem}-c{hashlib.sha256(blob).hexdigest()[:10]}"
 
 
 STUDY_WALKING_TEST = WalkingTestSettings(10, paper.WALKING_WINDOW_S)
@@ -277,7 +299,15 @@ def walking_record(
         return record if valid else None
 
     def make() -> dict[str, Any]:
-        record = walking_test(config, root, settings.episodes, settings.duration_s, settings.pushes)
+        record = walking_test(
+            config,
+            root,
+            settings.episodes,
+            settings.duration_s,
+            settings.pushes,
+            dict(settings.conditions),
+            settings.first_seed,
+        )
         record["policy_sha256"] = digest
         write_json(path, _jsonable(record))
         return record

@@ -48,6 +48,7 @@ ANALYSIS_NOTEBOOKS = (
     "08_terrain_power_wsm.ipynb",
     "11_reward_constituents.ipynb",
     "12_table5_algorithms.ipynb",
+    "14_robustness.ipynb",
     "13_parallel_training.ipynb",
     "99_claims.ipynb",
 )

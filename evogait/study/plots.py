@@ -612,3 +612,34 @@ def plot_parallel_speed_up(
     ax.set_xticks(agents)
     legend_outside(ax)
     return ax
+
+
+# -- the robustness map ------------------------------------------------------------------------
+def plot_robustness_map(cells: pd.DataFrame, axes=None) -> np.ndarray:
+    """One policy's robustness map (``robustness.robustness_map`` rows of one run): a row per
+    factor, a column per level from mild to severe; left the share of episodes without a fall,
+    right the mean distance walked [m]; each cell names its level."""
+    if axes is None:
+        _, axes = plt.subplots(1, 2, figsize=(12, 0.45 * cells["factor"].nunique() + 1.5))
+    axes = np.asarray(axes, dtype=object).ravel()
+    factors = list(dict.fromkeys(cells["factor"]))
+    width = int(cells.groupby("factor").size().max())
+    for ax, column, title, cmap, vmax in (
+        (axes[0], "survival", "share of episodes without a fall", "RdYlGn", 1.0),
+        (axes[1], "mean_distance_m", "mean distance [m]", "viridis", None),
+    ):
+        grid = np.full((len(factors), width), np.nan)
+        for i, name in enumerate(factors):
+            rows = cells[cells["factor"] == name]
+            grid[i, : len(rows)] = rows[column].to_numpy(dtype=float)
+            for j, (level, value) in enumerate(zip(rows["level"], rows[column], strict=True)):
+                ax.text(j, i, f"{level:g}\n{value:.2g}", ha="center", va="center", fontsize=7)
+        image = ax.imshow(grid, cmap=cmap, vmin=0.0, vmax=vmax, aspect="auto")
+        ax.figure.colorbar(image, ax=ax, shrink=0.8)
+        labels = [cells.loc[cells["factor"] == name, "label"].iloc[0] for name in factors]
+        ax.set_yticks(
+            range(len(factors)), [f"{n}: {lab}" for n, lab in zip(factors, labels, strict=True)]
+        )
+        ax.set_xticks(range(width), [f"level {j + 1}" for j in range(width)])
+        ax.set_title(title, fontsize="small")
+    return axes
