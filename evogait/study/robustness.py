@@ -105,8 +105,6 @@ MAP_GROUPS = (1, 2)
 """The fixed reference and the GA's (§4.3)."""
 PROFILE_TESTS = {"smoke": (2, 1.0), "quick": (10, 20.0), "paper": (10, 20.0)}
 """(episodes, seconds) of one cell per profile: smoke's only exercises the code."""
-DEFAULT_BUDGET_EPISODES = 700
-"""The default plan's bound: 700 episodes of 20 s ≈ 25 min of one core at ≈ 500 steps/s."""
 
 
 def factor(name: str) -> Factor:
@@ -132,8 +130,9 @@ def plan(
 ) -> tuple[list[tuple[RunConfig, Factor]], list[tuple[RunConfig, Factor]]]:
     """(policy, factor) pairs to test, and those left out. ``full``: every policy meets every
     factor. Otherwise the flat-trained policies meet every factor and the others the terrain
-    factor of their terrain (``TERRAIN_FACTORS``), in that order, within ``budget_episodes``
-    (whole pairs; None: no bound)."""
+    factor of their terrain (``TERRAIN_FACTORS``), in that order (the flat policies factor by
+    factor, so that a tight budget still compares them), within ``budget_episodes`` (whole
+    pairs; None: no bound)."""
     pairs = [(c, f) for c in configs for f in FACTORS]
     if not full:
         pairs = [
@@ -141,7 +140,13 @@ def plan(
             for c, f in pairs
             if c.terrain == "flat" or c.terrain in TERRAIN_FACTORS.get(f.name, ())
         ]
-        pairs.sort(key=lambda pair: pair[0].terrain != "flat")
+        pairs.sort(
+            key=lambda pair: (
+                (pair[0].terrain != "flat", FACTORS.index(pair[1]))
+                if pair[0].terrain == "flat"
+                else (True, 0)
+            )
+        )
     kept, left, spent = [], [], 0
     for config, f in pairs:
         cost = episodes * len(f.levels)
