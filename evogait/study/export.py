@@ -7,7 +7,6 @@ control period) and the run it came from.
 
 from __future__ import annotations
 
-import hashlib
 import shutil
 import tempfile
 from pathlib import Path
@@ -129,7 +128,7 @@ def manifest(config: RunConfig, root=None) -> dict[str, Any]:
         "group": config.group,
         "terrain": config.terrain,
         "algorithm": config.algorithm,
-        "policy_sha256": hashlib.sha256(folder.file(RunFolder.POLICY).read_bytes()).hexdigest(),
+        "policy_sha256": file_sha256(folder.file(RunFolder.POLICY)),
         "observation": {
             "dim": dim,
             "layout": [list(block) for block in layout],
