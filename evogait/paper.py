@@ -10,6 +10,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+TITLE = (
+    "Behavior evolution-inspired approach to walking gait reinforcement training for quadruped "
+    "robots"
+)
+SOURCE = "School of Mechatronic Engineering and Automation, Shanghai University"
+"""The paper reproduced, and where it comes from."""
+
 # -- numbers ---------------------------------------------------------------------------------
 OBSERVATION_GAIN = 0.67
 """§4.2: group 1's average reward on flat ground is "about 67 %" above group 0's."""
@@ -65,6 +72,50 @@ CLAIM_KINDS = (
 """The kinds of claim; ``study.claims.JUDGES`` holds one judging function per kind."""
 
 
+RESULT_SECTIONS = {
+    "§4.2": (
+        "Observation dimension",
+        "Does the 49-D observation (foot positions and contacts added) train better than the "
+        "37-D one, both on a fixed reference gait?",
+    ),
+    "§4.3": (
+        "Reference optimisation",
+        "Does the reference gait improved by the genetic algorithm (group 2) beat the fixed "
+        "reference (group 1), on flat ground and on every terrain?",
+    ),
+    "§4.4": (
+        "Update rules",
+        "Is the genetic algorithm a better way to update the reference than uniform (group 3) "
+        "or normal (group 4) random updates?",
+    ),
+    "§4.5": (
+        "Training success rate",
+        "With the 37-D observation, does the genetic algorithm (group 5) succeed on more "
+        "terrains than the fixed reference (group 0)?",
+    ),
+    "§4.6": (
+        "Walking performance",
+        "Speed tracking, power and stability as speed rises and under pushes, the walk over "
+        "the upslope-downstairs terrain, and which terrain costs most.",
+    ),
+    "§4.7": (
+        "Parallel training",
+        "Do ten agents sharing one replay buffer halve the training's wall time?",
+    ),
+    "§5": (
+        "Reward constituents and Table 5",
+        "Which reward terms dominate early and late (Fig. 11), reference against observation "
+        "size (Fig. 5(e)), and SAC against DDPG and TD3 inside the framework (Table 5).",
+    ),
+}
+"""The paper's results sections: section → (title, the question its claims answer)."""
+
+
+def section_of(where: str) -> str:
+    """The section a claim's ``where`` names first ("§4.3, §6, Fig. 5(c)" → "§4.3")."""
+    return where.split(",")[0].strip()
+
+
 @dataclass(frozen=True)
 class Claim:
     """One claim of the paper and what tests it."""
@@ -91,8 +142,20 @@ class Claim:
     """For ``speed_trend``: the walking measure that rises with speed."""
     shown_in: tuple[str, ...] = ()
     """Store files that show it; ``{profile}`` is replaced by the table's profile."""
+    rests_on: tuple[int, ...] = ()
+    """Rows of ``docs/interpretations.md`` its verdict depends on: the study's readings of what
+    the paper leaves open (the measure compared, what "success" means, the set-up)."""
+
+    @property
+    def section(self) -> str:
+        """The results section of the paper it belongs to, a key of ``RESULT_SECTIONS``."""
+        return section_of(self.where)
 
     def __post_init__(self) -> None:
+        if self.section not in RESULT_SECTIONS:
+            raise ValueError(
+                f"claim {self.key}: {self.where!r} names no section of {list(RESULT_SECTIONS)}"
+            )
         if self.kind not in CLAIM_KINDS:
             raise ValueError(f"claim {self.key}: unknown kind {self.kind!r}; one of {CLAIM_KINDS}")
         unknown = set(self.terrains) - set(FIG5_TERRAINS)
@@ -103,6 +166,8 @@ class Claim:
 _FIG5 = "notebooks/05_training_rewards_{profile}.ipynb"
 _FIG6 = "notebooks/06_walking_performance_{profile}.ipynb"
 _FIG8 = "notebooks/08_terrain_power_wsm_{profile}.ipynb"
+_UPDATE_RULES = (("uniform", 3, 29), ("normal", 4, 30))
+"""§4.4's random update rules: name, group, and the row of docs/interpretations.md on it."""
 
 CLAIMS: tuple[Claim, ...] = (
     Claim(
@@ -113,6 +178,7 @@ CLAIMS: tuple[Claim, ...] = (
         "reward_gain",
         groups=(1, 0),
         paper_gain=OBSERVATION_GAIN,
+        rests_on=(8, 38, 40),
         shown_in=("figures/fig5b_{profile}.png", _FIG5),
     ),
     Claim(
@@ -122,6 +188,7 @@ CLAIMS: tuple[Claim, ...] = (
         "succeeds on flat",
         "success",
         groups=(0,),
+        rests_on=(8, 39),
         shown_in=("figures/fig5b_{profile}.png", _FIG5),
     ),
     Claim(
@@ -133,6 +200,7 @@ CLAIMS: tuple[Claim, ...] = (
         groups=(0,),
         terrains=COMPLEX_TERRAINS,
         succeeds=False,
+        rests_on=(8, 15, 19, 39),
         shown_in=("figures/fig5b_{profile}.png", _FIG5),
     ),
     Claim(
@@ -143,6 +211,7 @@ CLAIMS: tuple[Claim, ...] = (
         "reward_gain",
         groups=(1, 0),
         terrains=("slope_15",),
+        rests_on=(8, 19, 38),
         shown_in=("figures/fig5b_{profile}.png", _FIG5),
     ),
     Claim(
@@ -153,6 +222,7 @@ CLAIMS: tuple[Claim, ...] = (
         "reward_gain",
         groups=(2, 1),
         paper_gain=REFERENCE_GAIN,
+        rests_on=(28, 31, 38, 48, 49),
         shown_in=("figures/fig5c_{profile}.png", _FIG5),
     ),
     Claim(
@@ -163,6 +233,7 @@ CLAIMS: tuple[Claim, ...] = (
         "reward_gain",
         groups=(2, 1),
         terrains=FIG5_TERRAINS,
+        rests_on=(18, 19, 28, 38, 48, 59),
         shown_in=("figures/fig5c_{profile}.png", _FIG5),
     ),
     Claim(
@@ -173,6 +244,7 @@ CLAIMS: tuple[Claim, ...] = (
         "success",
         groups=(2,),
         terrains=COMPLEX_TERRAINS,
+        rests_on=(15, 18, 19, 39, 59),
         shown_in=("figures/fig5c_{profile}.png", _FIG5),
     ),
     *(
@@ -183,9 +255,10 @@ CLAIMS: tuple[Claim, ...] = (
             "each update method explored the correct policy on flat",
             "success",
             groups=(group,),
+            rests_on=(row, 39),
             shown_in=("figures/fig5f_{profile}.png", _FIG5),
         )
-        for rule, group in (("uniform", 3), ("normal", 4))
+        for rule, group, row in _UPDATE_RULES
     ),
     *(
         Claim(
@@ -196,9 +269,10 @@ CLAIMS: tuple[Claim, ...] = (
             "fitness_gain",
             groups=(2, group),
             terrains=("flat", "up_downslope"),
+            rests_on=(row, 33, 52),
             shown_in=(_FIG5,),
         )
-        for rule, group in (("uniform", 3), ("normal", 4))
+        for rule, group, row in _UPDATE_RULES
     ),
     *(
         Claim(
@@ -210,9 +284,10 @@ CLAIMS: tuple[Claim, ...] = (
             "fails_where_ga_succeeds",
             groups=(group, 2),
             terrains=("up_downslope",),
+            rests_on=(row, 39),
             shown_in=("figures/fig5f_{profile}.png", _FIG5),
         )
-        for rule, group in (("uniform", 3), ("normal", 4))
+        for rule, group, row in _UPDATE_RULES
     ),
     Claim(
         "ga_helps_37d",
@@ -222,6 +297,7 @@ CLAIMS: tuple[Claim, ...] = (
         "success_count_gain",
         groups=(5, 0),
         terrains=FIG5_TERRAINS,
+        rests_on=(39, 51, 59),
         shown_in=("figures/fig5d_{profile}.png", _FIG5),
     ),
     Claim(
@@ -232,6 +308,7 @@ CLAIMS: tuple[Claim, ...] = (
         "success_count_gain",
         groups=(5, 1),
         terrains=FIG5_TERRAINS,
+        rests_on=(39, 51, 59),
         shown_in=("figures/fig5e_{profile}.png", _FIG5),
     ),
     Claim(
@@ -240,6 +317,7 @@ CLAIMS: tuple[Claim, ...] = (
         "§4.6, Fig. 6(c)",
         "0.59 / 1.64 / 2.49 m/s",
         "speed_tracking",
+        rests_on=(41, 44),
         shown_in=("figures/fig6c_flat_{profile}.png", _FIG6),
     ),
     Claim(
@@ -249,6 +327,7 @@ CLAIMS: tuple[Claim, ...] = (
         "rises",
         "speed_trend",
         measure="mean_power_w",
+        rests_on=(41, 43),
         shown_in=("figures/fig6f_flat_{profile}.png", _FIG6),
     ),
     Claim(
@@ -258,6 +337,7 @@ CLAIMS: tuple[Claim, ...] = (
         "rises",
         "speed_trend",
         measure="mean_wsm_m",
+        rests_on=(41, 42),
         shown_in=("figures/fig6g_flat_{profile}.png", _FIG6),
     ),
     Claim(
@@ -266,6 +346,7 @@ CLAIMS: tuple[Claim, ...] = (
         "§4.6, Fig. 6(f)-(h)",
         "better stability, power nearly unchanged",
         "push_stability",
+        rests_on=(17, 42, 43, 46),
         shown_in=("figures/fig6g_flat_{profile}.png", _FIG6),
     ),
     Claim(
@@ -275,6 +356,7 @@ CLAIMS: tuple[Claim, ...] = (
         "stable rhythmic walking on the combined terrain",
         "walks_through",
         terrains=("upslope_downstairs",),
+        rests_on=(15, 18, 50, 53),
         shown_in=("figures/fig7_upslope_downstairs_{profile}.png", _FIG6),
     ),
     Claim(
@@ -284,6 +366,7 @@ CLAIMS: tuple[Claim, ...] = (
         "power and WSM largest going upstairs",
         "costliest_terrain",
         terrains=FIG5_TERRAINS,
+        rests_on=(42, 43, 47, 50, 59),
         shown_in=(
             "figures/fig8_terrain_power_{profile}.png",
             "figures/fig9_terrain_wsm_{profile}.png",
@@ -296,6 +379,7 @@ CLAIMS: tuple[Claim, ...] = (
         "§5, Table 5",
         "559.15 > 291.6 > 7.11",
         "algorithm_order",
+        rests_on=(37, 38),
         shown_in=("tables/table5_{profile}.md", "notebooks/12_table5_algorithms_{profile}.ipynb"),
     ),
     Claim(
@@ -305,6 +389,7 @@ CLAIMS: tuple[Claim, ...] = (
         "flat 8h35m → 4h26m; upslope-downstairs 9h52m → 4h19m",
         "parallel_speedup",
         terrains=("flat", "upslope_downstairs"),
+        rests_on=(54, 55, 56, 57),
     ),
     Claim(
         "reward_constituents",
@@ -313,6 +398,7 @@ CLAIMS: tuple[Claim, ...] = (
         "R_u early; R_v, R_b late",
         "reward_constituents",
         terrains=("flat", "upslope_downstairs"),
+        rests_on=(10, 11, 12, 13, 14, 58),
         shown_in=(
             "figures/fig11_{profile}.png",
             "notebooks/11_reward_constituents_{profile}.ipynb",

@@ -135,7 +135,7 @@ def provenance(profile: str, seed: int) -> dict[str, Any]:
     """Where and with what a run was computed."""
     packages = ("numpy", "torch", "stable_baselines3", "gymnasium", "pybullet", "pandas")
     return {
-        **_code_version(),
+        **code_version(),
         "python": sys.version.split()[0],
         "packages": {name: _version(name) for name in packages},
         "machine": machine(),
@@ -161,7 +161,7 @@ def machine() -> dict[str, Any]:
     }
 
 
-def _code_version() -> dict[str, Any]:
+def code_version() -> dict[str, Any]:
     """The commit of the checkout and whether tracked files differ from it."""
     return {
         "commit": _git("rev-parse", "HEAD"),
@@ -238,7 +238,7 @@ class RunFolder:
         """Append one training session (a start or a resume) to the provenance: the step it
         starts from, the commit and the machine that computed it, and ``fields``."""
         sessions = self.provenance().get("sessions", [])
-        session = {**_code_version(), "machine": machine(), **fields}
+        session = {**code_version(), "machine": machine(), **fields}
         self.update_provenance(sessions=[*sessions, session])
 
     def update_provenance(self, **fields: Any) -> None:

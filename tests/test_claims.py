@@ -26,11 +26,11 @@ def test_claims_on_an_empty_store_are_not_yet_run(tmp_path):
     assert list(table["h_reading"]) == ["riser"] * len(paper.CLAIMS) + ["flight"] * len(flight)
     assert set(table["verdict"]) == {"not yet run"}
     columns = {"claim", "where", "paper", "ours", "profile", "seeds", "verdict", "shown_in", "key"}
-    columns |= {"h_reading", "aggregate"}
+    columns |= {"h_reading", "aggregate", "interpretations"}
     assert columns == set(table)
-    assert table.set_index("key").loc["observation_gain_flat", "shown_in"] == (
-        "figures/fig5b_quick.png;notebooks/05_training_rewards_quick.ipynb"
-    )
+    row = table.set_index("key").loc["observation_gain_flat"]
+    assert row["shown_in"] == "figures/fig5b_quick.png;notebooks/05_training_rewards_quick.ipynb"
+    assert row["interpretations"] == "8;38;40"
 
 
 def test_claims_from_smoke_runs_are_labelled_not_a_result(tmp_path):
@@ -388,11 +388,15 @@ def test_reward_constituents_over_seeds(early, verdict):
     assert _judge("reward_constituents", runs)["verdict"] == verdict
 
 
-def test_every_kind_of_claim_has_a_judge_and_every_claim_a_known_kind():
+def test_every_kind_of_claim_has_a_judge_and_every_claim_a_known_kind_and_section():
     assert set(claims.JUDGES) == set(paper.CLAIM_KINDS)
     assert len({c.key for c in paper.CLAIMS}) == len(paper.CLAIMS)
     with pytest.raises(ValueError, match="unknown kind"):
-        paper.Claim("x", "x", "x", "x", "guess")
+        paper.Claim("x", "x", "§4.2", "x", "guess")
+    with pytest.raises(ValueError, match=r"'§3, Fig. 2' names no section of \['§4.2'"):
+        paper.Claim("x", "x", "§3, Fig. 2", "x", "success")
+    assert {c.section for c in paper.CLAIMS} == set(paper.RESULT_SECTIONS)
+    assert paper.claim("group2_succeeds_complex").section == "§4.3"  # "§4.3, §6, Fig. 5(c)"
     with pytest.raises(KeyError, match="observation_gain_flat"):
         paper.claim("nonexistent")
 

@@ -7,19 +7,14 @@ from pathlib import Path
 
 import pytest
 
+from evogait import paper
 from evogait.store import REPO_ROOT
-
-TABLE = REPO_ROOT / "docs" / "interpretations.md"
+from evogait.study.interpretations import read_interpretations
 
 
 def _rows() -> list[tuple[str, str]]:
     """(row number, code cell) of every row of the table."""
-    rows = []
-    for line in TABLE.read_text().splitlines():
-        cells = [c.strip() for c in re.split(r"(?<!\\)\|", line.strip().strip("|"))]
-        if cells and cells[0].isdigit():
-            rows.append((cells[0], cells[-1]))
-    return rows
+    return [(str(row.number), row.code) for row in read_interpretations()]
 
 
 def _defined(path: Path) -> set[str]:
@@ -47,10 +42,24 @@ def _defined(path: Path) -> set[str]:
     return names
 
 
-def test_the_table_has_a_code_column():
-    header = next(line for line in TABLE.read_text().splitlines() if line.startswith("| #"))
-    assert header.rstrip(" |").endswith("code")
-    assert len(_rows()) >= 59
+def test_the_table_reads_as_numbered_rows_with_a_code_column():
+    rows = read_interpretations()
+    assert [r.number for r in rows] == list(range(1, len(rows) + 1)) and len(rows) >= 62
+    assert rows[9].topic == "R_b (Table 1)" and "tilt" in rows[9].reading
+
+
+def test_a_malformed_table_is_refused_with_its_reason(tmp_path):
+    with pytest.raises(FileNotFoundError, match="nowhere.md"):
+        read_interpretations(tmp_path / "nowhere.md")
+    bad = tmp_path / "bad.md"
+    bad.write_text("| # | topic |\n|---|---|\n| 1 | x |\n")
+    with pytest.raises(ValueError, match="no table with the columns"):
+        read_interpretations(bad)
+    bad.write_text(
+        "| # | topic | the paper | this reproduction | why / evidence | code |\n|---|\n| 1 | x |\n"
+    )
+    with pytest.raises(ValueError, match="row 1 has 2 cells"):
+        read_interpretations(bad)
 
 
 @pytest.mark.parametrize(("row", "cell"), _rows(), ids=[r for r, _ in _rows()])
@@ -62,3 +71,10 @@ def test_every_interpretation_names_code_that_exists(row, cell):
         assert (REPO_ROOT / path).is_file(), f"row {row}: no file {path}"
         missing = set(names) - _defined(REPO_ROOT / path)
         assert not missing, f"row {row}: {path} defines no {sorted(missing)}"
+
+
+def test_every_claim_rests_on_rows_of_the_table():
+    rows = {int(r) for r, _ in _rows()}
+    for c in paper.CLAIMS:
+        assert c.rests_on, f"claim {c.key} names no interpretation"
+        assert set(c.rests_on) <= rows, f"claim {c.key}: no rows {set(c.rests_on) - rows}"

@@ -17,6 +17,7 @@ from evogait.learn.config import (
     fitness_episode_steps,
     make_run_config,
     marker_offset_bounds,
+    parse_run_id,
 )
 from evogait.sim.env import EnvConfig
 from evogait.sim.robot import GO1
@@ -128,6 +129,32 @@ def test_speed_and_pushes_show_in_the_run_id():
     assert "-v1.5-" in make_run_config(2, "flat", 0, "smoke", desired_speed_m_s=1.5).run_id
     assert "-push-" in make_run_config(2, "flat", 0, "smoke", pushes=True).run_id
     assert make_run_config(2, "flat", 0, "smoke").run_id.startswith("g2-flat-sac-s0-smoke-")
+
+
+@pytest.mark.parametrize(
+    "choices",
+    [
+        {},
+        {"desired_speed_m_s": 1.5, "pushes": True},
+        {"agents": 2, "h_reading": "flight"},
+        {"algorithm": "td3"},
+    ],
+    ids=["default", "speed-pushes", "agents-flight", "td3"],
+)
+def test_a_run_id_reads_back_as_its_choices(choices):
+    config = make_run_config(2, "upslope_downstairs", 7, "smoke", **choices)
+    parts = parse_run_id(config.run_id)
+    assert (parts.group, parts.terrain, parts.seed, parts.profile) == (
+        2,
+        "upslope_downstairs",
+        7,
+        "smoke",
+    )
+    assert parts.algorithm == config.algorithm and parts.agents == config.agents
+    assert parts.desired_speed_m_s == config.desired_speed_m_s and parts.pushes == config.pushes
+    assert parts.h_reading == config.h_reading
+    assert parts.default_variant == (not choices)
+    assert parse_run_id("fig5b_quick") is None and parse_run_id(config.run_id + "x") is None
 
 
 ARCHIVED_SETUP_2 = sorted((REPO / "results" / "archive" / "setup-2" / "runs").glob("*/config.json"))

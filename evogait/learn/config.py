@@ -12,6 +12,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import re
 from dataclasses import MISSING, asdict, dataclass, field, fields, replace
 from typing import Any
 
@@ -480,6 +481,57 @@ class RunConfig:
         if self.h_reading != DEFAULT_H_READING:
             tags.append(f"h{self.h_reading}")
         return "-".join([*tags, f"s{self.seed}", self.profile, digest])
+
+
+_RUN_ID = re.compile(
+    r"^g(?P<group>\d+)-(?P<terrain>[a-z0-9_]+)-(?P<algorithm>[a-z0-9]+)"
+    r"(?:-v(?P<speed>\d+(?:\.\d+)?))?(?P<push>-push)?(?:-a(?P<agents>\d+))?"
+    r"(?:-h(?P<h_reading>[a-z]+))?-s(?P<seed>\d+)-(?P<profile>[a-z]+)-[0-9a-f]{8}$"
+)
+
+
+@dataclass(frozen=True)
+class RunIdParts:
+    """What a run id (``RunConfig.run_id``) says of its run."""
+
+    group: int
+    terrain: str
+    algorithm: str
+    desired_speed_m_s: float
+    pushes: bool
+    agents: int
+    h_reading: str
+    seed: int
+    profile: str
+
+    @property
+    def default_variant(self) -> bool:
+        """SAC at the default V_d, without pushes, one agent: the Fig. 5 set-up."""
+        return (
+            self.algorithm == "sac"
+            and self.desired_speed_m_s == EnvConfig().desired_speed_m_s
+            and not self.pushes
+            and self.agents == 1
+        )
+
+
+def parse_run_id(run_id: str) -> RunIdParts | None:
+    """The parts of a run id, or None when ``run_id`` is not one."""
+    match = _RUN_ID.match(run_id)
+    if match is None:
+        return None
+    speed = match["speed"]
+    return RunIdParts(
+        group=int(match["group"]),
+        terrain=match["terrain"],
+        algorithm=match["algorithm"],
+        desired_speed_m_s=float(speed) if speed else EnvConfig().desired_speed_m_s,
+        pushes=bool(match["push"]),
+        agents=int(match["agents"] or 1),
+        h_reading=match["h_reading"] or DEFAULT_H_READING,
+        seed=int(match["seed"]),
+        profile=match["profile"],
+    )
 
 
 def _check_keys(cls, data: dict[str, Any]) -> None:

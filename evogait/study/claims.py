@@ -486,7 +486,8 @@ JUDGES: dict[str, Callable[[paper.Claim, StudyData], list[Part]]] = {
 
 
 def judge(c: paper.Claim, data: StudyData) -> dict[str, Any]:
-    """One claims-table row: the claim, the paper's value, ours, the seeds and the verdict."""
+    """One claims-table row: the claim, the paper's value, ours, the seeds and the verdict, the
+    files that show it and the rows of ``docs/interpretations.md`` it rests on."""
     parts = JUDGES[c.kind](c, data)
     texts = [p.text for p in parts if p.text]
     result = verdict(parts)
@@ -502,6 +503,7 @@ def judge(c: paper.Claim, data: StudyData) -> dict[str, Any]:
         "verdict": result,
         "shown_in": ";".join(s.format(profile=data.profile) for s in c.shown_in),
         "key": c.key,
+        "interpretations": ";".join(str(row) for row in c.rests_on),
     }
 
 
