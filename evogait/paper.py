@@ -14,8 +14,9 @@ TITLE = (
     "Behavior evolution-inspired approach to walking gait reinforcement training for quadruped "
     "robots"
 )
+"""The title of the paper reproduced."""
 SOURCE = "School of Mechatronic Engineering and Automation, Shanghai University"
-"""The paper reproduced, and where it comes from."""
+"""Where the paper comes from."""
 
 # -- numbers ---------------------------------------------------------------------------------
 OBSERVATION_GAIN = 0.67

@@ -153,7 +153,8 @@ def test_a_run_id_reads_back_as_its_choices(choices):
     assert parts.algorithm == config.algorithm and parts.agents == config.agents
     assert parts.desired_speed_m_s == config.desired_speed_m_s and parts.pushes == config.pushes
     assert parts.h_reading == config.h_reading
-    assert parts.default_variant == (not choices)
+    named = {"desired_speed_m_s": "speed", "h_reading": "h_reading", "algorithm": "algorithm"}
+    assert parts.variations() == {named.get(k, k) for k in choices}
     assert parse_run_id("fig5b_quick") is None and parse_run_id(config.run_id + "x") is None
 
 

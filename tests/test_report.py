@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import base64
+import html
 import io
 import json
 import os
@@ -196,9 +197,11 @@ def test_the_front_page_counts_verdicts_and_names_the_departures(built: Path):
     assert paper.TITLE in page and "<svg" in page
     counts = re.search(r'<table id="verdict-counts">.*?</table>', page, re.S).group(0)
     quick = re.search(r"<tr><td>quick</td>(.*?)</tr>", counts).group(1)
-    # reproduced, partly, not reproduced, contradicted, incomplete, not yet run, not a result, all
-    assert re.findall(r"<td>(\d+)</td>", quick) == ["1", "0", "1", "0", "0", "1", "0", "3"]
-    assert "<tr><td>smoke</td>" in counts
+    # reproduced, partly, not reproduced, contradicted, incomplete, not yet run, not a result,
+    # unrecognised, all
+    assert re.findall(r"<td>(\d+)</td>", quick) == ["1", "0", "1", "0", "0", "1", "0", "0", "3"]
+    smoke = re.search(r"<tr><td>smoke</td>(.*?)</tr>", counts).group(1)
+    assert re.findall(r"<td>(\d+)</td>", smoke)[-2:] == ["1", "1"]  # "n/a": unrecognised
     departures = page[page.index("departures that matter most") :]
     # 38 rests under two claims, 8, 28 and 37 under one each: 38 comes first
     numbers = re.findall(r'href="interpretations.html#interpretation-(\d+)"', departures)
@@ -207,7 +210,8 @@ def test_the_front_page_counts_verdicts_and_names_the_departures(built: Path):
     findings = page[page.index("What the runs show so far") : page.index("section by section")]
     assert "section-4.3.html#claim-quick-reference_gain_flat" in findings
     assert "observation_gain_flat" not in findings  # not yet run: not a finding
-    assert "1 claim rows name no results section" in page  # the smoke table's §1
+    assert "1 claim row of no results section" in page  # the smoke table's §1
+    assert "3 rows in its claims table" in page
 
 
 def test_a_section_page_shows_each_claim_with_its_evidence(built: Path):
@@ -249,6 +253,36 @@ def test_text_is_escaped(built: Path):
         "&lt;b&gt;bold&lt;/b&gt; &amp; risky claim"
         in (built.parent / "section-4.2.html").read_text()
     )
+
+
+def test_odd_store_contents_do_not_break_the_site(tmp_path: Path):
+    """Provenance of the wrong shape, runs of other set-ups, a video that is no run's, spaced
+    interpretation numbers: each is read for what it is, and nothing else is claimed."""
+    store = make_store(tmp_path)
+    (store / "runs" / RUN_ID / "provenance.json").write_text(
+        '{"machine": "cpu", "wall_time_s": "x"}'
+    )
+    for other in ("g2-flat-td3-s0-quick-11111111", "g2-flat-sac-v2.5-push-s0-quick-22222222"):
+        (store / "runs" / other).mkdir()
+        (store / "runs" / other / "summary.json").write_text("{}")
+        (store / "runs" / other / "provenance.json").write_text("[]")
+    shutil.copy(store / "videos" / f"{RUN_ID}.gif", store / "videos" / "not-a-run.gif")
+    claims = store / "tables" / "claims_quick.csv"
+    table = pd.read_csv(claims)
+    table.loc[0, "interpretations"] = "28; 38"
+    table.loc[1, "profile"] = "<i>odd</i>"
+    table.to_csv(claims, index=False)
+    build_report(store)
+    report = store / "report"
+    section = (report / "section-4.3.html").read_text()
+    footer = section[section.index('<footer class="provenance">') :]
+    assert "This page read 1 complete run" in footer and RUN_ID in footer  # no td3, no v2.5
+    assert "trained at <code>unknown</code>" in footer
+    assert "interpretation-38" in section  # "28; 38": both read
+    assert "not-a-run" not in section
+    assert "<i>odd</i>" not in (report / "section-4.2.html").read_text()
+    listing = (report / "all.html").read_text()
+    assert "g2-flat-td3-s0-quick-11111111" in listing and "not-a-run.gif" in listing
 
 
 def test_profile_filter(tmp_path: Path):
@@ -383,8 +417,8 @@ def _assert_resolves(url: str) -> Path:
     assert path.is_file(), f"{url} points at nothing"
     if fragment:
         page = path.read_text(encoding="utf-8")
-        ids = {fragment, unquote(fragment)}
-        assert any(f'id="{i}"' in page for i in ids), f"no #{fragment} on {path.name}"
+        ids = {html.unescape(i) for i in re.findall(r'(?<![-\w])id="([^"]*)"', page)}
+        assert {fragment, unquote(fragment)} & ids, f"no #{fragment} on {path.name}"
     return path
 
 

@@ -504,15 +504,18 @@ class RunIdParts:
     seed: int
     profile: str
 
-    @property
-    def default_variant(self) -> bool:
-        """SAC at the default V_d, without pushes, one agent: the Fig. 5 set-up."""
-        return (
-            self.algorithm == "sac"
-            and self.desired_speed_m_s == EnvConfig().desired_speed_m_s
-            and not self.pushes
-            and self.agents == 1
-        )
+    def variations(self) -> set[str]:
+        """The choices in which the run departs from the Fig. 5 set-up (SAC at the default V_d,
+        no pushes, one agent, h read as one riser): a subset of ``"algorithm"``, ``"speed"``,
+        ``"pushes"``, ``"agents"`` and ``"h_reading"``."""
+        departs = {
+            "algorithm": self.algorithm != "sac",
+            "speed": self.desired_speed_m_s != EnvConfig().desired_speed_m_s,
+            "pushes": self.pushes,
+            "agents": self.agents != 1,
+            "h_reading": self.h_reading != DEFAULT_H_READING,
+        }
+        return {name for name, differs in departs.items() if differs}
 
 
 def parse_run_id(run_id: str) -> RunIdParts | None:

@@ -21,11 +21,14 @@ from evogait.study.claims import h_reading_claims
 from evogait.study.interpretations import COLUMNS, Interpretation
 from evogait.study.listing import ALL_FILES_PAGE, shown_in_links
 from evogait.study.site import (
+    VERDICT_CATEGORIES,
     NotebookPage,
     Page,
     StoreRun,
     by_profile,
     files,
+    gallery,
+    inside_store,
     link,
     markdown,
     markdown_inline,
@@ -33,7 +36,7 @@ from evogait.study.site import (
     read_csv,
     table,
     text,
-    url,
+    verdict_category,
     verdict_kind,
 )
 
@@ -43,18 +46,6 @@ RULES_PAGE = "rules.html"
 DOC_PAGES = {"claims.md": RULES_PAGE, "interpretations.md": INTERPRETATIONS_PAGE}
 """The documents of ``docs/`` the site shows, and their pages: links between them follow."""
 _DOC_LINK = re.compile(r"\]\((?P<target>[a-z_]+\.md)(?P<anchor>#[^)]*)?\)")
-
-VERDICT_CATEGORIES = {
-    "reproduced": "#5cb85c",
-    "partly": "#c9d86a",
-    "not reproduced": "#e07b7b",
-    "contradicted": "#b02a2a",
-    "incomplete": "#f0c05a",
-    "not yet run": "#c8c8c8",
-    "not a result": "#9fb7d9",
-}
-"""The verdicts of ``stats.verdict`` in the order the front page counts them, and their colour
-("not a result": a smoke-profile table)."""
 
 VIDEO_KINDS = frozenset(
     {
@@ -69,6 +60,15 @@ VIDEO_KINDS = frozenset(
 )
 """Claim kinds a gait video illustrates: those about walking a terrain."""
 
+VARIED_BY_KIND = {
+    "speed_tracking": {"speed", "pushes"},
+    "speed_trend": {"speed", "pushes"},
+    "push_stability": {"speed", "pushes"},
+    "algorithm_order": {"algorithm"},
+}
+"""The run choices (``RunIdParts.variations``) a claim kind compares; every other kind is
+judged on runs of the Fig. 5 set-up, at the h reading of its row."""
+
 KEY_DEPARTURES = 8
 """How many interpretations the front page lists: those most claims rest on."""
 
@@ -79,17 +79,6 @@ VERDICT_RULES_ROW = 45
 def section_page(section: str) -> str:
     """The page of a results section ("§4.3" → "section-4.3.html")."""
     return f"section-{section.lstrip('§')}.html"
-
-
-def verdict_category(verdict: str) -> str:
-    """The key of ``VERDICT_CATEGORIES`` a verdict counts under ("reproduced (1 seed:
-    indicative)" → "reproduced", "incomplete: 6 of 7 parts not yet run" → "incomplete")."""
-    if verdict.startswith("smoke profile"):
-        return "not a result"
-    for category in VERDICT_CATEGORIES:
-        if verdict.startswith(category):
-            return category
-    return "incomplete"
 
 
 @dataclass(frozen=True)
@@ -108,6 +97,8 @@ class ClaimRow:
     interpretations: tuple[int, ...]
     h_reading: str
     aggregate: str
+    position: int
+    """The row's place in its table (names a row without a key)."""
 
     @property
     def section(self) -> str:
@@ -115,12 +106,16 @@ class ClaimRow:
 
     @property
     def anchor(self) -> str:
-        slug = self.key or re.sub(r"[^a-z0-9]+", "-", self.claim.lower()).strip("-")[:60]
-        return f"claim-{self.profile}-{slug}"
+        return f"claim-{self.profile}-{self.key or f'row{self.position}'}"
 
     @property
     def category(self) -> str:
         return verdict_category(self.verdict)
+
+    @property
+    def claim_key(self) -> str:
+        """The claim whatever the h reading it is judged under (``claims.h_reading_claims``)."""
+        return self.key.removesuffix(f"_h{self.h_reading}")
 
 
 def claim_rows(store: Path, profile: str | None) -> list[ClaimRow]:
@@ -129,7 +124,7 @@ def claim_rows(store: Path, profile: str | None) -> list[ClaimRow]:
     rows = []
     for path in sorted(files(store / "tables", "claims_*.csv", profile), key=by_profile):
         name = path.stem.removeprefix("claims_")
-        for record in read_csv(path).to_dict("records"):
+        for position, record in enumerate(read_csv(path).to_dict("records"), start=1):
             cell = {k: str(v) for k, v in record.items()}
             rows.append(
                 ClaimRow(
@@ -143,10 +138,13 @@ def claim_rows(store: Path, profile: str | None) -> list[ClaimRow]:
                     verdict=cell.get("verdict", ""),
                     shown_in=cell.get("shown_in", ""),
                     interpretations=tuple(
-                        int(n) for n in cell.get("interpretations", "").split(";") if n.isdigit()
+                        int(n)
+                        for n in map(str.strip, cell.get("interpretations", "").split(";"))
+                        if n.isdigit()
                     ),
                     h_reading=cell.get("h_reading") or DEFAULT_H_READING,
                     aggregate=cell.get("aggregate", ""),
+                    position=position,
                 )
             )
     return rows
@@ -155,43 +153,46 @@ def claim_rows(store: Path, profile: str | None) -> list[ClaimRow]:
 _DEFINITIONS = {c.key: c for c in (*paper.CLAIMS, *h_reading_claims())}
 
 
-def _illustrates(row: ClaimRow, parts: RunIdParts) -> bool:
-    """Whether a run (by its id's parts) is one of those the claim's row is judged on."""
+def _judged_on(row: ClaimRow, parts: RunIdParts) -> bool:
+    """Whether a run (by its id's parts) is one of those the claim's row is judged on: its
+    profile, a group and a terrain of the claim, the row's h reading, and no other departure
+    from the Fig. 5 set-up than those the claim's kind compares (``VARIED_BY_KIND``)."""
     c = _DEFINITIONS.get(row.key)
     return (
         c is not None
         and parts.profile == row.profile
         and parts.group in c.groups
         and parts.terrain in c.terrains
+        and parts.h_reading == row.h_reading
+        and parts.variations() - {"h_reading"} <= VARIED_BY_KIND.get(c.kind, set())
     )
 
 
-def _videos(store: Path, row: ClaimRow) -> list[Path]:
-    """The gait videos of the runs a claim's row is judged on: per group and terrain, the
-    lowest seed's, of the Fig. 5 set-up (SAC, default V_d, no pushes) and the row's h reading."""
+def _videos(store: Path, row: ClaimRow) -> list[str]:
+    """The gait videos (store-relative) of the runs a claim's row is judged on, for the kinds
+    of ``VIDEO_KINDS``: per group and terrain, the lowest seed's at the Fig. 5 set-up."""
     c = _DEFINITIONS.get(row.key)
     if c is None or c.kind not in VIDEO_KINDS:
         return []
-    chosen: dict[tuple[int, str], tuple[int, Path]] = {}
+    chosen: dict[tuple[int, str], tuple[int, str]] = {}
     for path in files(store / "videos", "*.gif", row.profile):
         parts = parse_run_id(path.stem)
-        if parts is None or not parts.default_variant or parts.h_reading != row.h_reading:
+        if parts is None or parts.variations() - {"h_reading"} or not _judged_on(row, parts):
             continue
-        if _illustrates(row, parts):
-            place = (parts.group, parts.terrain)
-            if place not in chosen or parts.seed < chosen[place][0]:
-                chosen[place] = (parts.seed, path)
+        place = (parts.group, parts.terrain)
+        if place not in chosen or parts.seed < chosen[place][0]:
+            chosen[place] = (parts.seed, f"videos/{path.name}")
     order = {t: i for i, t in enumerate(c.terrains)}
     return [
-        path
-        for (group, terrain), (_, path) in sorted(
+        video
+        for (group, terrain), (_, video) in sorted(
             chosen.items(), key=lambda item: (order[item[0][1]], c.groups.index(item[0][0]))
         )
     ]
 
 
 def _runs_read(rows: Sequence[ClaimRow], runs: Sequence[StoreRun]) -> tuple[StoreRun, ...]:
-    return tuple(r for r in runs if any(_illustrates(row, r.parts) for row in rows))
+    return tuple(r for r in runs if any(_judged_on(row, r.parts) for row in rows))
 
 
 # --- the pages --------------------------------------------------------------------------------
@@ -299,10 +300,10 @@ def _what_was_done(
             if mine
             else "no complete run yet"
         )
-        judged = sum(1 for r in rows if r.profile == name)
+        table_rows = sum(1 for r in rows if r.profile == name)
         items.append(
             f"<li><strong>{html.escape(name)}</strong>: {html.escape(budget)}; "
-            f"{html.escape(trained)}; {judged} claim rows judged.</li>"
+            f"{html.escape(trained)}; {_count(table_rows, 'row')} in its claims table.</li>"
         )
     if not items:
         return nothing("No claims table and no complete run in the store yet.")
@@ -420,27 +421,28 @@ def _sections_list(rows: Sequence[ClaimRow]) -> str:
     elsewhere = [r for r in rows if r.section not in paper.RESULT_SECTIONS]
     if elsewhere:
         items.append(
-            f"<li>{len(elsewhere)} claim rows name no results section: see "
+            f"<li>{_count(len(elsewhere), 'claim row')} of no results section of the paper: see "
             f"{link(ALL_FILES_PAGE, 'all files')}.</li>"
         )
     return f"<ul>{''.join(items)}</ul>"
 
 
 def _key_departures(rows: Sequence[ClaimRow], topics: dict[int, Interpretation]) -> str:
-    """The interpretations the most claims rest on, a line each with a link."""
-    claims = {r.key: r for r in rows}.values()  # each claim once, whatever its profiles
-    claims_on = Counter(n for claim in claims for n in claim.interpretations)
+    """The interpretations the most claims rest on (a claim counted once, whatever its
+    profiles and h readings), a line each with a link."""
+    numbers = {(r.claim_key, n) for r in rows for n in r.interpretations}
+    claims_on = Counter(n for _, n in numbers)
     if not claims_on:
         return nothing("No claim names an interpretation yet.")
     items = []
-    for number, n in sorted(claims_on.items(), key=lambda item: (-item[1], item[0]))[
-        :KEY_DEPARTURES
-    ]:
+    ranked = sorted(claims_on.items(), key=lambda item: (-item[1], item[0]))
+    for number, n in ranked[:KEY_DEPARTURES]:
         topic = topics.get(number)
-        reading = f": {_shorten(topic.reading)}" if topic else ""
+        reading = f": {html.escape(_shorten(_plain(topic.reading)))}" if topic else ""
         items.append(
-            f"<li>{_interpretation_link(number, topics)}{markdown_inline(reading)} "
-            f'<span class="caption">({n} claim{"s" if n != 1 else ""} rest on it)</span></li>'
+            f"<li>{_interpretation_link(number, topics)}{reading} "
+            f'<span class="caption">({_count(n, "claim")} rest{"s" if n == 1 else ""} on it)'
+            "</span></li>"
         )
     return (
         "<p>Where the paper leaves a choice open, the study makes one and records it; these are "
@@ -450,14 +452,20 @@ def _key_departures(rows: Sequence[ClaimRow], topics: dict[int, Interpretation])
     )
 
 
-def _shorten(markdown_text: str, limit: int = 170) -> str:
-    """The Markdown text cut at a word before ``limit`` characters."""
-    if len(markdown_text) <= limit:
-        return markdown_text
-    cut = markdown_text[:limit].rsplit(" ", 1)[0].rstrip(",;:(")
-    if cut.count("`") % 2:
-        cut = cut[: cut.rindex("`")].rstrip()
-    return cut + " …"
+def _count(n: int, noun: str) -> str:
+    return f"{n} {noun}{'s' if n != 1 else ''}"
+
+
+def _plain(markdown_text: str) -> str:
+    """A Markdown cell as plain text (its rendering without the tags)."""
+    return html.unescape(re.sub(r"<[^>]+>", "", markdown_inline(markdown_text)))
+
+
+def _shorten(plain: str, limit: int = 170) -> str:
+    """Plain text cut at a word before ``limit`` characters."""
+    if len(plain) <= limit:
+        return plain
+    return plain[:limit].rsplit(" ", 1)[0].rstrip(",;:(") + " …"
 
 
 # --- a section page ---------------------------------------------------------------------------
@@ -480,7 +488,10 @@ def _section_body(
         parts.append(nothing("No claim of this section is judged in the store yet."))
     for profile in _profiles(rows):
         mine = [r for r in rows if r.profile == profile]
-        parts.append(f'<h2 id="profile-{html.escape(profile, quote=True)}">Profile {profile}</h2>')
+        parts.append(
+            f'<h2 id="profile-{html.escape(profile, quote=True)}">'
+            f"Profile {html.escape(profile)}</h2>"
+        )
         parts += [_claim_article(store, r, notebooks, topics) for r in mine]
     return "\n".join(parts)
 
@@ -507,13 +518,14 @@ def _claim_article(
     figures = [p for p in shown if p.endswith(".png")]
     others = ";".join(p for p in shown if not p.endswith(".png"))
     rests = ", ".join(_interpretation_link(n, topics) for n in row.interpretations)
-    figure_html = "".join(_claim_figure(store, p) for p in figures)
-    videos = "".join(
-        f'<figure class="video"><img src="{url(f"../videos/{v.name}")}" '
-        f'alt="gait of {html.escape(v.stem, quote=True)}">'
-        f"<figcaption>{html.escape(v.stem)}</figcaption></figure>"
-        for v in _videos(store, row)
+    present = [p for p in figures if inside_store(store, p)]
+    absent = "".join(
+        f'<p class="empty">{html.escape(Path(p).name)}: not in the store yet</p>'
+        for p in figures
+        if p not in present
     )
+    figure_html = (gallery(store, present, "claim-figure") if present else "") + absent
+    videos = _videos(store, row)
     return "\n".join(
         [
             f'<article class="claim" id="{html.escape(row.anchor, quote=True)}">',
@@ -525,22 +537,10 @@ def _claim_article(
             if others
             else "",
             "</div>",
-            f'<div class="videos gallery">{videos}</div>' if videos else "",
+            f'<div class="videos">{gallery(store, videos, "video")}</div>' if videos else "",
             f'<div class="figures">{figure_html}</div>' if figure_html else "",
             "</article>",
         ]
-    )
-
-
-def _claim_figure(store: Path, path: str) -> str:
-    name = Path(path).name
-    if ".." in Path(path).parts or not (store / path).is_file():
-        return f'<p class="empty">{html.escape(name)}: not in the store yet</p>'
-    target = f"../{path}"
-    return (
-        f'<figure class="claim-figure"><a href="{url(target)}"><img src="{url(target)}" '
-        f'alt="{html.escape(name, quote=True)}"></a><figcaption>{html.escape(name)}'
-        "</figcaption></figure>"
     )
 
 
@@ -550,8 +550,11 @@ def _claim_figure(store: Path, path: str) -> str:
 def _interpretations_body(
     interpretations: Sequence[Interpretation], rows: Sequence[ClaimRow]
 ) -> str:
+    first: dict[str, ClaimRow] = {}
+    for row in rows:  # rows come in PROFILES order: a claim's first profile's row
+        first.setdefault(row.key, row)
     claims_of: dict[int, list[ClaimRow]] = {}
-    for row in {r.key: r for r in rows}.values():  # a claim's first profile's row
+    for row in first.values():
         for number in row.interpretations:
             claims_of.setdefault(number, []).append(row)
     head = "".join(f"<th>{html.escape(c)}</th>" for c in (*COLUMNS, "claims"))

@@ -35,8 +35,8 @@ def read_interpretations(path: str | Path = INTERPRETATIONS_PATH) -> list[Interp
     path = Path(path)
     try:
         lines = path.read_text(encoding="utf-8").splitlines()
-    except OSError as e:
-        raise FileNotFoundError(f"interpretations table {path}: {e.strerror or e}") from e
+    except FileNotFoundError:
+        raise FileNotFoundError(f"interpretations table {path} does not exist") from None
     header = next((cells for cells in map(_cells, lines) if cells and cells[0] == "#"), None)
     if header is None or tuple(header) != COLUMNS:
         raise ValueError(f"{path}: no table with the columns {' | '.join(COLUMNS)}")

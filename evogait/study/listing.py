@@ -5,7 +5,7 @@ notebooks, as lists. Figures and videos are referenced by relative URLs into the
 from __future__ import annotations
 
 import html
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable
 from pathlib import Path
 
 from evogait.study.site import (
@@ -13,13 +13,14 @@ from evogait.study.site import (
     by_profile,
     files,
     frame_table,
+    gallery,
+    inside_store,
     link,
     markdown,
     nothing,
     profile_of,
     read_csv,
     text,
-    url,
     verdict_kind,
 )
 
@@ -86,10 +87,9 @@ def shown_in_links(value: str, store: Path, pages: dict[str, NotebookPage]) -> s
         path = raw.strip()
         if not path:
             continue
-        inside = not Path(path).is_absolute() and ".." not in Path(path).parts
-        if inside and path in pages:
+        if path in pages:
             links.append(link(pages[path].page, Path(path).name))
-        elif inside and not path.endswith(".ipynb") and (store / path).is_file():
+        elif not path.endswith(".ipynb") and inside_store(store, path):
             links.append(link(f"../{path}", Path(path).name))
         else:
             links.append(f'<span class="empty">{html.escape(path)} (not in the report)</span>')
@@ -127,24 +127,6 @@ def _tables_section(store: Path, profile: str | None) -> str:
     return "\n".join(parts)
 
 
-def gallery(paths: Sequence[Path], folder: str, figure_class: str = "") -> str:
-    """Images with their file name as caption, each a link to itself (and to its SVG)."""
-    figures = []
-    attribute = f' class="{figure_class}"' if figure_class else ""
-    for path in paths:
-        target = f"../{folder}/{path.name}"
-        caption = html.escape(path.name)
-        svg = path.with_suffix(".svg")
-        if svg.is_file():
-            caption += f" ({link(f'../{folder}/{svg.name}', 'svg')})"
-        figures.append(
-            f'<figure{attribute}><a href="{url(target)}"><img src="{url(target)}" '
-            f'alt="{html.escape(path.name, quote=True)}"></a>'
-            f"<figcaption>{caption}</figcaption></figure>"
-        )
-    return '<div class="gallery">\n' + "\n".join(figures) + "\n</div>"
-
-
 def _figures_section(store: Path, profile: str | None) -> str:
     figures = files(store / "figures", "*.png", profile)
     parts = ['<section id="figures">', "<h2>Figures</h2>"]
@@ -153,7 +135,7 @@ def _figures_section(store: Path, profile: str | None) -> str:
         groups.setdefault(profile_of(path.stem) or PROFILE_INDEPENDENT, []).append(path)
     for group, paths in groups.items():
         parts.append(f'<h3 id="figures-{html.escape(group, quote=True)}">{html.escape(group)}</h3>')
-        parts.append(gallery(paths, "figures"))
+        parts.append(gallery(store, [f"figures/{p.name}" for p in paths]))
     if not figures:
         parts.append(nothing())
     parts.append("</section>")
@@ -162,7 +144,7 @@ def _figures_section(store: Path, profile: str | None) -> str:
 
 def _videos_section(store: Path, profile: str | None) -> str:
     videos = files(store / "videos", "*.gif", profile)
-    body = gallery(videos, "videos") if videos else nothing()
+    body = gallery(store, [f"videos/{p.name}" for p in videos]) if videos else nothing()
     return f'<section id="videos">\n<h2>Videos</h2>\n{body}\n</section>'
 
 

@@ -7,12 +7,13 @@ rendered notebooks are converted by nbconvert into ``report/notebooks/[runs/]<st
 their images embedded. Figures and videos are referenced by relative URLs into the store rather
 than copied, and every link is relative, so the folder works opened from disk and stays small.
 Nothing external is requested: the pages carry no script (nbconvert's MathJax, require.js and
-mermaid tags are left out, so LaTeX in markdown cells shows as its source). Every page ends with
-its provenance: the commit of the code that built it, the date, and the runs it read.
+mermaid tags are left out, so LaTeX in markdown cells shows as its source). Every page of the
+article and the listing ends with its provenance: the commit of the code that built it, the date,
+and the runs it read.
 
-The site is read from the store alone (and ``docs/interpretations.md``) and built in a temporary
-sibling folder that then replaces ``report/``, so a failed build leaves the previous site in
-place.
+The site is read from the store alone (and ``docs/interpretations.md`` and ``docs/claims.md``)
+and built in a temporary sibling folder that then replaces ``report/``, so a failed build leaves
+the previous site in place.
 """
 
 from __future__ import annotations
@@ -78,8 +79,8 @@ def build_report(
     rules_path = Path(interpretations).with_name(CLAIM_RULES)
     try:
         rules = rules_path.read_text(encoding="utf-8")
-    except OSError as e:
-        raise FileNotFoundError(f"verdict rules {rules_path}: {e.strerror or e}") from e
+    except FileNotFoundError:
+        raise FileNotFoundError(f"verdict rules {rules_path} do not exist") from None
     version = code_version()
     build = Build(
         commit=version["commit"],

@@ -6,8 +6,8 @@ the page read)."""
 from __future__ import annotations
 
 import html
-import json
 import math
+import re
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,7 +17,7 @@ import mistune
 import pandas as pd
 
 from evogait.learn.config import PROFILES, RunIdParts, parse_run_id
-from evogait.store import RunFolder
+from evogait.store import CorruptRunError, RunFolder
 
 NOTHING_YET = "nothing yet"
 
@@ -30,7 +30,7 @@ header.site a.here { font-weight: bold; color: #222; text-decoration: none; }
 h1 { margin: 0.4em 0 0.2em; font-size: 1.7em; }
 h2 { border-bottom: 2px solid #ccc; padding-bottom: 0.2em; margin-top: 1.8em; }
 .lead { font-size: 1.05em; color: #333; max-width: 52em; }
-.meta, .files, .empty, .caption { color: #666; font-size: 0.9em; }
+.files, .empty, .caption { color: #666; font-size: 0.9em; }
 table { border-collapse: collapse; margin: 0.5em 0 1em; font-size: 0.9em; }
 th, td { border: 1px solid #ccc; padding: 0.25em 0.5em; text-align: left; vertical-align: top; }
 th { background: #f0f0f0; }
@@ -113,7 +113,8 @@ class StoreRun:
 
 
 def complete_runs(store: Path, profile: str | None) -> list[StoreRun]:
-    """The store's complete runs (those with a summary) that ``profile`` keeps, by run id."""
+    """The store's complete runs (those with a summary) that ``profile`` keeps, by run id; a
+    provenance that cannot be read leaves its fields unknown."""
     runs = []
     folder = store / "runs"
     for path in sorted(folder.iterdir()) if folder.is_dir() else []:
@@ -124,19 +125,40 @@ def complete_runs(store: Path, profile: str | None) -> list[StoreRun]:
         if not run.complete:
             continue
         try:
-            provenance = json.loads(run.file(RunFolder.PROVENANCE).read_text(encoding="utf-8"))
-        except (OSError, ValueError):
+            provenance = run.provenance()
+        except CorruptRunError:
             provenance = {}
+        if not isinstance(provenance, dict):
+            provenance = {}
+        machine = provenance.get("machine")
         runs.append(
             StoreRun(
                 path.name,
                 parts,
-                provenance.get("commit"),
-                (provenance.get("machine") or {}).get("processor"),
-                provenance.get("wall_time_s"),
+                _string(provenance.get("commit")),
+                _string(machine.get("processor")) if isinstance(machine, dict) else None,
+                _number(provenance.get("wall_time_s")),
             )
         )
     return runs
+
+
+def _string(value: object) -> str | None:
+    return value if isinstance(value, str) and value else None
+
+
+def _number(value: object) -> float | None:
+    try:
+        number = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        return None
+    return number if math.isfinite(number) else None
+
+
+def inside_store(store: Path, relative: str) -> bool:
+    """Whether a store-relative path from a table names a file inside the store."""
+    path = Path(relative)
+    return not path.is_absolute() and ".." not in path.parts and (store / path).is_file()
 
 
 @dataclass(frozen=True)
@@ -206,20 +228,70 @@ def markdown(source: str) -> str:
     return _MARKDOWN(source) or nothing("empty")
 
 
+_BLOCK_MARKER = re.compile(r"^(\s*)([-+*#>]|\d+[.)])")
+
+
 def markdown_inline(source: str) -> str:
-    """One line of Markdown (a table cell) as HTML without its paragraph."""
-    rendered = _MARKDOWN(source).strip()
+    """One line of Markdown (a table cell) as HTML without its paragraph: a leading list,
+    heading or quote marker stays text."""
+    rendered = _MARKDOWN(_BLOCK_MARKER.sub(r"\1\\\2", source)).strip()
     if rendered.startswith("<p>") and rendered.endswith("</p>"):
         rendered = rendered[3:-4]
     return rendered
 
 
+VERDICT_CATEGORIES = {
+    "reproduced": "#5cb85c",
+    "partly": "#c9d86a",
+    "not reproduced": "#e07b7b",
+    "contradicted": "#b02a2a",
+    "incomplete": "#f0c05a",
+    "not yet run": "#c8c8c8",
+    "not a result": "#9fb7d9",
+    "unrecognised": "#ffffff",
+}
+"""The verdicts of ``stats.verdict`` in the order the report counts them, and their colour
+("not a result": a smoke-profile table; "unrecognised": a verdict none of these begins)."""
+
+
+def verdict_category(verdict: str) -> str:
+    """The key of ``VERDICT_CATEGORIES`` a verdict counts under ("reproduced (1 seed:
+    indicative)" → "reproduced", "incomplete: 6 of 7 parts not yet run" → "incomplete")."""
+    if verdict.startswith("smoke profile"):
+        return "not a result"
+    for category in VERDICT_CATEGORIES:
+        if verdict.startswith(category):
+            return category
+    return "unrecognised"
+
+
 def verdict_kind(verdict: str) -> str:
-    """The colour class of a verdict (``stats.verdict``): reproduced (indicative or not),
-    not-reproduced (or contradicted), or other (partly, incomplete, not yet run…)."""
-    if verdict.startswith("reproduced"):
+    """The colour class of a verdict: reproduced (indicative or not), not-reproduced (or
+    contradicted), or other (partly, incomplete, not yet run…)."""
+    category = verdict_category(verdict)
+    if category == "reproduced":
         return "reproduced"
-    return "not-reproduced" if verdict.startswith(("not reproduced", "contradicted")) else "other"
+    return "not-reproduced" if category in ("not reproduced", "contradicted") else "other"
+
+
+def gallery(store: Path, paths: Sequence[str], figure_class: str = "") -> str:
+    """Images of the store (store-relative paths, from a page at the report's top) with their
+    file name as caption, each a link to itself (and to its SVG beside it)."""
+    figures = []
+    attribute = f' class="{figure_class}"' if figure_class else ""
+    for path in paths:
+        target = f"../{path}"
+        name = Path(path).name
+        caption = html.escape(name)
+        svg = Path(path).with_suffix(".svg").as_posix()
+        if inside_store(store, svg):
+            caption += f" ({link(f'../{svg}', 'svg')})"
+        figures.append(
+            f'<figure{attribute}><a href="{url(target)}"><img src="{url(target)}" '
+            f'alt="{html.escape(name, quote=True)}"></a>'
+            f"<figcaption>{caption}</figcaption></figure>"
+        )
+    return '<div class="gallery">\n' + "\n".join(figures) + "\n</div>"
 
 
 # --- the page frame ---------------------------------------------------------------------------
