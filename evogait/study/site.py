@@ -50,7 +50,7 @@ article.claim { border: 1px solid #ddd; border-radius: 6px; padding: 0.4em 1em 0
 article.claim > .facts { flex: 1 1 30em; }
 article.claim > .videos { flex: 0 1 auto; align-self: flex-start; }
 article.claim > .figures { flex: 1 1 100%; display: flex; flex-wrap: wrap; gap: 1em; }
-figure.claim-figure { max-width: 60em; }
+figure.claim-figure { max-width: 100%; }
 article.claim h3 { margin: 0.4em 0; }
 article.claim table th { width: 9em; }
 figure.video { max-width: 11em; }
