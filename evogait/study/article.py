@@ -33,6 +33,7 @@ from evogait.study.site import (
     markdown,
     markdown_inline,
     nothing,
+    profile_rank,
     read_csv,
     table,
     text,
@@ -318,8 +319,7 @@ def _what_was_done(
 
 
 def _order(profile: str) -> tuple[int, str]:
-    names = list(PROFILES)
-    return (names.index(profile) if profile in names else len(names), profile)
+    return (profile_rank(profile), profile)
 
 
 def _verdict_counts(rows: Sequence[ClaimRow]) -> str:

@@ -86,11 +86,15 @@ def files(folder: Path, pattern: str, profile: str | None) -> list[Path]:
     )
 
 
+def profile_rank(profile: str | None) -> int:
+    """A profile's place in ``PROFILES``; a name that is none of them (or None) comes last."""
+    names = list(PROFILES)
+    return names.index(profile) if profile in names else len(names)
+
+
 def by_profile(path: Path) -> tuple[int, str]:
     """Sort key: the profiles in ``PROFILES`` order, then the files of no profile."""
-    names = list(PROFILES)
-    found = profile_of(path.stem)
-    return (names.index(found) if found else len(names), path.name)
+    return (profile_rank(profile_of(path.stem)), path.name)
 
 
 def read_csv(path: Path) -> pd.DataFrame:
