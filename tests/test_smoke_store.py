@@ -4,6 +4,7 @@ a claims table whose every link points at a file of the store. `make test` runs 
 the store its smoke reproduce made (``EVOGAIT_SMOKE_STORE``), so no notebook runs twice for
 them; without that variable they are skipped."""
 
+import itertools
 import json
 import os
 from pathlib import Path
@@ -56,9 +57,9 @@ def test_every_figure_panel_is_drawn():
     assert expected <= figures
 
 
-def test_every_terrain_video_is_in_the_store():
-    for terrain in FIG5_TERRAINS:
-        config = make_run_config(2, terrain, 0, "smoke")
+def test_every_terrain_video_of_groups_1_and_2_is_in_the_store():
+    for group, terrain in itertools.product((1, 2), FIG5_TERRAINS):
+        config = make_run_config(group, terrain, 0, "smoke")
         note = json.loads((evaluation.walking_folder(config, STORE) / "video.json").read_text())
         with Image.open(Path(STORE) / "videos" / f"{config.run_id}.gif") as gif:
             assert gif.n_frames == note["frames"] > 0
