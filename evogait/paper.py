@@ -246,7 +246,12 @@ CLAIMS: tuple[Claim, ...] = (
         groups=(2,),
         terrains=COMPLEX_TERRAINS,
         rests_on=(15, 18, 19, 39, 59),
-        shown_in=("figures/fig5c_{profile}.png", _FIG5),
+        shown_in=(
+            "figures/fig5c_{profile}.png",
+            "figures/riser_reach_{profile}.png",
+            _FIG5,
+            _FIG8,
+        ),
     ),
     *(
         Claim(

@@ -5,11 +5,13 @@ import shutil
 
 import matplotlib
 import matplotlib.pyplot as plt
+import numpy as np
 import pytest
 
 from evogait.learn.config import make_run_config
 from evogait.learn.training import train
 from evogait.sim.env import EnvConfig, QuadrupedEnv
+from evogait.sim.robot import GO1
 
 
 @pytest.fixture
@@ -51,3 +53,18 @@ def smoke_store(_trained_smoke_store, tmp_path_factory):
     root = tmp_path_factory.mktemp("store") / "results"
     shutil.copytree(trained, root)
     return root, config
+
+
+@pytest.fixture
+def riser_trace() -> dict[str, np.ndarray]:
+    """Front feet over up-downstairs' first riser (0.5 m, 0.15 m), hind feet short of it."""
+    r = GO1.legs.foot_radius_m
+    feet = np.zeros((3, 4, 3))
+    feet[:, :, 2] = r  # soles on the ground
+    feet[:, 2:, 0] = [[0.20, 0.20], [0.20, 0.40], [0.35, 0.48]]  # hind feet up to the riser face
+    feet[1, 2:, 2] = [r + 0.30, r + 0.07]  # RR lifts 0.30 m outside the approach, RL 0.07 inside
+    feet[:, :2, 0] = [[0.45, 0.45], [0.49, 0.49], [0.70, 0.60]]  # front feet onto the tread
+    feet[1, :2, 2] = [r + 0.16, r + 0.12]
+    feet[2, :2, 2] = r + 0.15
+    base = np.array([[0.1, 0, 0.25], [0.3, 0, 0.27], [0.45, 0, 0.3]])
+    return {"foot_positions_m": feet, "base_position_m": base}

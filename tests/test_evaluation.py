@@ -17,6 +17,7 @@ from evogait.learn.training import train
 from evogait.sim.measures import (
     average_forward_speed,
     features_passed,
+    first_riser_reach,
     foot_positions_in_hip_frames,
     power_w,
     walking_measures,
@@ -164,6 +165,27 @@ def test_features_passed_count_what_the_whole_body_got_past():
     }
     measures = walking_measures(synthetic_trace(), terrain)
     assert measures["steps_climbed"] == 2 and measures["termination_reason"] == "timeout"
+
+
+def test_riser_reach_says_which_feet_got_over_and_how_high_each_lifted(riser_trace):
+    reach = first_riser_reach(get_terrain("up_downstairs"), riser_trace)
+    assert (reach["riser_x_m"], reach["rise_m"]) == (0.5, pytest.approx(0.15))
+    assert reach["base_furthest_x_m"] == pytest.approx(0.45)
+    assert (reach["FR_reached_over"], reach["FL_reached_over"]) == (True, True)
+    assert (reach["RR_reached_over"], reach["RL_reached_over"]) == (False, False)
+    assert reach["FR_highest_lift_m"] == pytest.approx(0.16)  # the tread it lands on is not lift
+    assert reach["FL_highest_lift_m"] == pytest.approx(0.12)
+    assert reach["RR_highest_lift_m"] == pytest.approx(0.0)  # its 0.30 m was 0.30 m from the riser
+    assert reach["RL_highest_lift_m"] == pytest.approx(0.07)
+    assert reach["RL_furthest_x_m"] == pytest.approx(0.48)
+
+
+def test_riser_reach_is_none_without_a_riser_up_and_nan_for_a_foot_never_near(riser_trace):
+    assert first_riser_reach(get_terrain("flat"), riser_trace) is None
+    assert first_riser_reach(get_terrain("upslope_downstairs"), riser_trace) is None
+    riser_trace["foot_positions_m"][:, :, 0] = 0.1
+    reach = first_riser_reach(get_terrain("up_downstairs"), riser_trace)
+    assert math.isnan(reach["FR_highest_lift_m"])
 
 
 def test_feet_in_hip_frames_undo_the_base_pose():

@@ -111,6 +111,20 @@ def test_episode_ends_stack_by_reason_and_mark_the_risers():
     assert risers == shown and 0.5 in risers
 
 
+def test_feet_at_the_riser_draw_each_sole_and_the_base_over_the_profile(riser_trace):
+    from evogait.sim.terrain import get_terrain
+
+    trace = riser_trace
+    ax = plots.plot_feet_at_riser(trace, get_terrain("up_downstairs"), span_m=0.5)
+    labels = ax.get_legend_handles_labels()[1]
+    assert labels == ["terrain", "FR", "FL", "RR", "RL", "base"]
+    fl = ax.lines[1].get_ydata()  # soles: centres less the foot radius
+    assert np.allclose(fl, trace["foot_positions_m"][:, 1, 2] - 0.02)
+    assert ax.get_xlim() == (0.0, 1.0)
+    with pytest.raises(ValueError, match="no riser up"):
+        plots.plot_feet_at_riser(trace, get_terrain("flat"))
+
+
 def test_aggregates_draw_every_metric_and_a_profile_per_group():
     import pandas as pd
 

@@ -35,6 +35,9 @@ def test_the_walking_tables_have_every_condition():
     terrains = _table("terrain_walking_smoke")
     assert set(terrains["condition"]) == set(FIG5_TERRAINS)
     assert (terrains["run_id"] != "not yet run").all()
+    risers = _table("riser_reach_smoke")  # groups 1, 2 on both stairs ascents, both h readings
+    assert len(risers) == 8 and set(risers["test"]) == {"6 s"}
+    assert set(risers["rise_m"]) == {0.15, 0.075} and risers["base_furthest_x_m"].notna().all()
 
 
 def test_walking_records_are_in_the_store_for_the_claims():
@@ -52,7 +55,7 @@ def test_every_figure_panel_is_drawn():
     expected = {f"fig6{c}_flat_smoke" for c in "abcdefgh"}
     expected |= {f"fig6{c}_upslope_downstairs_smoke" for c in "ijklmn"}
     expected |= {"fig7_upslope_downstairs_smoke", "fig8_terrain_power_smoke"}
-    expected |= {"fig9_terrain_wsm_smoke", "fig11_smoke"}
+    expected |= {"fig9_terrain_wsm_smoke", "fig11_smoke", "riser_reach_smoke"}
     expected |= {f"fig5{c}_smoke" for c in "bcdef"}
     assert expected <= figures
 

@@ -1,5 +1,6 @@
 """§4.6: what a simulation is measured by, from its traces: the power of Eq. (12), the wide
-stability margin (WSM), the average speed and the terrain features passed.
+stability margin (WSM), the average speed and the terrain features passed, and how the feet met
+a stair's first riser.
 
 Centre of gravity: ``study.evaluation.rollout`` records the whole body's centre of mass
 (``com_position_m``); traces without it (hand-made ones) fall back to the base position, which is
@@ -133,6 +134,41 @@ def features_passed(terrain: Terrain, trace: Mapping[str, np.ndarray]) -> dict[s
     rearmost_x = float(np.min(np.asarray(trace["foot_positions_m"])[-1, :, 0]))
     passed = [f.kind for f in terrain.features() if f.x_end_m < rearmost_x]
     return {name: passed.count(kind) for name, kind in FEATURE_COUNTS.items()}
+
+
+APPROACH_M = 0.25
+"""How far before a riser a foot's lift counts as its approach to it (half a tread)."""
+
+
+def first_riser_reach(
+    terrain: Terrain, trace: Mapping[str, np.ndarray], robot: str = "go1"
+) -> dict[str, Any] | None:
+    """How the robot met the terrain's first riser up, or None on a terrain without one: the
+    riser's x and rise, how far the base got, and per leg (``FR_…``, ``FL_…``, …) how far its
+    foot got, the highest its sole rose above the ground under it while within ``APPROACH_M``
+    before the riser (NaN if it never came that close), and whether it reached over the riser
+    (the whole foot beyond its face). What stops a climb shows here: feet that never lift as
+    high as the riser, or front feet over it and hind feet not."""
+    risers = [f.x_start_m for f in terrain.features() if f.kind == "step_up"]
+    if not risers:
+        return None
+    riser_x = risers[0]
+    radius = get_robot(robot).legs.foot_radius_m
+    feet = np.asarray(trace["foot_positions_m"], dtype=float)
+    below, above = terrain.height_m([riser_x - 1e-6, riser_x + 1e-6])
+    reach: dict[str, Any] = {
+        "riser_x_m": riser_x,
+        "rise_m": float(above - below),
+        "base_furthest_x_m": float(np.max(np.asarray(trace["base_position_m"])[:, 0])),
+    }
+    for leg, name in enumerate(LEG_NAMES):
+        x, z = feet[:, leg, 0], feet[:, leg, 2]
+        near = (x >= riser_x - APPROACH_M) & (x < riser_x)
+        lift = z[near] - radius - terrain.height_m(x[near])
+        reach[f"{name}_furthest_x_m"] = float(x.max())
+        reach[f"{name}_highest_lift_m"] = float(lift.max()) if near.any() else math.nan
+        reach[f"{name}_reached_over"] = bool(x.max() > riser_x + radius)
+    return reach
 
 
 def walking_measures(

@@ -20,7 +20,8 @@ from matplotlib.figure import Figure
 from evogait import paper
 from evogait.gait.reference import ReferenceGenerator
 from evogait.gait.trajectory import MARKER_PHASES, nominal_foot_position, sample
-from evogait.sim.robot import JOINTS_PER_LEG, LEG_NAMES, NUM_JOINTS, side_sign
+from evogait.sim.measures import first_riser_reach
+from evogait.sim.robot import JOINTS_PER_LEG, LEG_NAMES, NUM_JOINTS, get_robot, side_sign
 from evogait.sim.terrain import Terrain
 from evogait.store import atomic_write, results_root
 from evogait.study.stats import amdahl_speed_up, performance_profile
@@ -582,6 +583,36 @@ def plot_walk_detail(trace: Trace, axes=None) -> np.ndarray:
         ax.set_ylabel(name)
     axes[3].set_xlabel("time [s]")
     return axes
+
+
+def plot_feet_at_riser(
+    trace: Trace,
+    terrain: Terrain,
+    span_m: float = 0.6,
+    robot: str = "go1",
+    ax: Axes | None = None,
+) -> Axes:
+    """How the feet met the terrain's first riser up (``measures.first_riser_reach``): each
+    foot's sole (its centre less the radius) in world x and z, and the base's centre, over the
+    terrain's profile, within ``span_m`` of the riser. Returns the Axes."""
+    ax = _axes(ax)
+    reach = first_riser_reach(terrain, trace, robot)
+    if reach is None:
+        raise ValueError(f"terrain {terrain.name!r} has no riser up")
+    riser = reach["riser_x_m"]
+    x = np.linspace(riser - span_m, riser + span_m, 400)
+    ax.fill_between(x, terrain.height_m(x), -0.05, color="0.85", label="terrain")
+    feet = np.asarray(trace["foot_positions_m"], dtype=float)
+    radius = get_robot(robot).legs.foot_radius_m
+    for leg, name in enumerate(LEG_NAMES):
+        ax.plot(feet[:, leg, 0], feet[:, leg, 2] - radius, color=f"C{leg}", lw=0.9, label=name)
+    base = np.asarray(trace["base_position_m"], dtype=float)
+    ax.plot(base[:, 0], base[:, 2], "k--", lw=0.9, label="base")
+    top = max(float(np.max(base[:, 2])), float(np.max(terrain.height_m(x)))) + 0.05
+    ax.set(xlim=(riser - span_m, riser + span_m), ylim=(-0.05, top), xlabel="x [m]", ylabel="z [m]")
+    ax.set_aspect("equal", adjustable="box")
+    legend_outside(ax)
+    return ax
 
 
 def plot_terrain_power(traces_by_terrain: Mapping[str, Trace], ax: Axes | None = None) -> Axes:
