@@ -79,3 +79,22 @@ def test_final_fitness_is_the_fitness_of_the_reference_in_force(
     tmp_path, selection, accepted, fitness
 ):
     assert data.final_fitness(_updated_run(tmp_path, selection, accepted)) == fitness
+
+
+def test_the_runs_table_lists_each_complete_run_with_its_provenance_and_walking_test(smoke_store):
+    from evogait.study import evaluation
+
+    root, config = smoke_store  # group 2 on flat ground, complete; no other run
+    untested = data.runs_table("smoke", (0, 1), root)
+    assert list(untested["run_id"]) == [config.run_id]
+    row = untested.iloc[0]
+    commit = RunFolder(root, config.run_id).provenance()["sessions"][0]["commit"]
+    assert row["trained_at"] == commit[:7] and row["seed"] == 0 and row["h_reading"] == "riser"
+    assert row["final_reward"] == pytest.approx(data.final_reward(config, root), abs=1e-3)
+    assert "test" not in untested  # no walking test recorded yet
+    record = evaluation.walking_record(config, root, evaluation.RUN_WALKING_TEST)
+    tested = data.runs_table("smoke", (0,), root).iloc[0]
+    assert tested["test"] == "10 × 20 s" and tested["falls"] == record["falls"]
+    low, high = (float(d) for d in tested["distance_m"].split("–"))
+    distances = [e["distance_m"] for e in record["per_episode"]]
+    assert (low, high) == (round(min(distances), 2), round(max(distances), 2))

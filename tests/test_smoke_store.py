@@ -16,6 +16,7 @@ from PIL import Image
 from evogait.learn.config import make_run_config
 from evogait.paper import FIG5_TERRAINS
 from evogait.study import evaluation
+from evogait.study.experiments import study_grid
 
 STORE = os.environ.get("EVOGAIT_SMOKE_STORE")
 pytestmark = pytest.mark.skipif(not STORE, reason="needs EVOGAIT_SMOKE_STORE (make test sets it)")
@@ -66,6 +67,12 @@ def test_every_terrain_video_of_groups_1_and_2_is_in_the_store():
         note = json.loads((evaluation.walking_folder(config, STORE) / "video.json").read_text())
         with Image.open(Path(STORE) / "videos" / f"{config.run_id}.gif") as gif:
             assert gif.n_frames == note["frames"] > 0
+
+
+def test_the_runs_table_lists_every_run_of_the_grid():
+    runs = _table("runs_smoke")
+    assert list(runs["run_id"]) == [c.run_id for c in study_grid("smoke", (0,))]
+    assert runs["trained_at"].str.fullmatch(r"[0-9a-f]{7}(, [0-9a-f]{7})*").all()
 
 
 def test_every_claim_links_to_files_of_the_store():

@@ -1,5 +1,6 @@
 """The study's reader of the results store: a run's episodes, its final reward and success, Fig. 5's
-curves, Fig. 11's shares, Table 5, and ``StudyData``, the tables the claims are judged on.
+curves, Fig. 11's shares, Table 5, ``StudyData``, the tables the claims are judged on, and the
+table of the runs themselves.
 
 Definitions used throughout (also in docs/interpretations.md):
 
@@ -24,6 +25,7 @@ import pandas as pd
 
 from evogait import paper
 from evogait.learn.config import PROFILES, RunConfig, make_run_config
+from evogait.sim.measures import FEATURE_COUNTS
 from evogait.sim.rewards import RewardWeights
 from evogait.sim.terrain import DEFAULT_H_READING
 from evogait.store import RunFolder, read_json, results_root
@@ -341,3 +343,64 @@ def study_data(profile: str, seeds: Iterable[int], root=None) -> StudyData:
         pd.DataFrame(walks),
         read_json(path) if path.exists() else {},
     )
+
+
+RUNS_TABLE_COLUMNS = (
+    "run_id",
+    "group",
+    "terrain",
+    "h_reading",
+    "seed",
+    "trained_at",
+    "machine",
+    "wall_time_s",
+    "final_reward",
+    "of_ceiling",
+    "success",
+)
+"""The columns of ``runs_table`` that every complete run has (the walking test's follow)."""
+
+
+def runs_table(profile: str, seeds: Iterable[int], root=None) -> pd.DataFrame:
+    """One row per complete run of the study grid, in the grid's order: what it is; the commits
+    and machines of its training sessions and its wall time; its final reward (of the reward
+    ceiling) and success; and its walking test of ``evaluation.RUN_WALKING_TEST`` where
+    recorded (falls, mean speed, distance range, power and the risers and slopes passed)."""
+    from evogait.study.evaluation import RUN_WALKING_TEST, walking_record
+
+    rows = []
+    for config in study_grid(profile, tuple(seeds)):
+        row = _run_row(config, root)
+        if row is None:
+            continue
+        provenance = RunFolder(root, config.run_id).provenance()
+        sessions = provenance.get("sessions") or [provenance]
+        commits = dict.fromkeys(str(s.get("commit") or "?")[:7] for s in sessions)
+        machines = dict.fromkeys(str((s.get("machine") or {}).get("processor")) for s in sessions)
+        values = (
+            config.run_id,
+            config.group,
+            config.terrain,
+            config.h_reading,
+            config.seed,
+            ", ".join(commits),
+            ", ".join(machines),
+            provenance.get("wall_time_s"),
+            row["final_reward"],
+            row["final_reward"] / row["reward_ceiling"],
+            row["success"],
+        )
+        entry: dict[str, Any] = dict(zip(RUNS_TABLE_COLUMNS, values, strict=True))
+        record = walking_record(config, root, RUN_WALKING_TEST, compute=False)
+        if record is not None:
+            episodes = pd.DataFrame(record["per_episode"])
+            entry.update(
+                test=f"{record['episodes']} × {record['duration_s']:g} s",
+                falls=record["falls"],
+                mean_speed_m_s=record["mean_speed_m_s"],
+                distance_m=f"{episodes['distance_m'].min():.2f}–{episodes['distance_m'].max():.2f}",
+                mean_power_w=record["mean_power_w"],
+                **{k: float(episodes[k].mean()) for k in FEATURE_COUNTS if k in episodes},
+            )
+        rows.append(entry)
+    return (pd.DataFrame(rows) if rows else pd.DataFrame(columns=RUNS_TABLE_COLUMNS)).round(3)

@@ -264,6 +264,9 @@ STUDY_WALKING_TEST = WalkingTestSettings(10, paper.WALKING_WINDOW_S)
 """The walking test the claims are judged on: 10 episodes over §4.6's 6 s window."""
 STUDY_PUSH_TEST = replace(STUDY_WALKING_TEST, pushes=True)
 """The same with pushes, met alike by the policies trained with and without them."""
+RUN_WALKING_TEST = WalkingTestSettings()
+"""The test each complete run gets before it is committed (``python -m evogait evaluate
+--record``): 10 episodes of 20 s, time to meet the terrain's features again and again."""
 
 
 def walking_folder(config: RunConfig, root=None) -> Path:
