@@ -21,14 +21,16 @@ from PIL import Image
 
 from evogait import paper
 from evogait.__main__ import main
+from evogait.learn.config import make_run_config
 from evogait.store import results_root
 from evogait.study.article import section_page
+from evogait.study.experiments import study_grid
 from evogait.study.report import build_report
 from evogait.study.site import NOTHING_YET
 
 CHROMIUM = Path("/usr/bin/chromium")
 CHROMEDRIVER = Path("/usr/bin/chromedriver")
-RUN_ID = "g2-flat-sac-s0-quick-c5e9dd54"
+RUN_ID = make_run_config(2, "flat", 0, "quick").run_id  # one of the grid's runs
 CLAIM_SHOWN = "GA-optimized reference beats a fixed one"
 CLAIM_ESCAPED = "<b>bold</b> & risky claim"
 SCREENSHOTS = "report_screenshots"
@@ -212,6 +214,9 @@ def test_the_front_page_counts_verdicts_and_names_the_departures(built: Path):
     assert "observation_gain_flat" not in findings  # not yet run: not a finding
     assert "1 claim row of no results section" in page  # the smoke table's §1
     assert "3 rows in its claims table" in page
+    quick_grid = len(study_grid("quick", (0, 1, 2)))
+    assert "1 complete run, seed 0, " in page
+    assert f"(1 of the {quick_grid} runs of its grid for seeds 0–2)" in page
 
 
 def test_a_section_page_shows_each_claim_with_its_evidence(built: Path):

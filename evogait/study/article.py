@@ -18,6 +18,7 @@ from evogait import paper
 from evogait.learn.config import PROFILES, RunIdParts, parse_run_id
 from evogait.sim.terrain import DEFAULT_H_READING
 from evogait.study.claims import h_reading_claims
+from evogait.study.experiments import study_grid
 from evogait.study.interpretations import COLUMNS, Interpretation
 from evogait.study.listing import ALL_FILES_PAGE, shown_in_links
 from evogait.study.site import (
@@ -40,6 +41,7 @@ from evogait.study.site import (
     verdict_category,
     verdict_kind,
 )
+from evogait.study.stats import MIN_SEEDS
 
 FRONT_PAGE = "index.html"
 INTERPRETATIONS_PAGE = "interpretations.html"
@@ -301,6 +303,10 @@ def _what_was_done(
             if mine
             else "no complete run yet"
         )
+        if name in PROFILES:
+            grid = {c.run_id for c in study_grid(name, tuple(range(MIN_SEEDS)))}
+            done = sum(1 for r in mine if r.run_id in grid)
+            trained += f" ({done} of the {len(grid)} runs of its grid for seeds 0–{MIN_SEEDS - 1})"
         table_rows = sum(1 for r in rows if r.profile == name)
         items.append(
             f"<li><strong>{html.escape(name)}</strong>: {html.escape(budget)}; "
