@@ -140,6 +140,11 @@ APPROACH_M = 0.25
 """How far before a riser a foot's lift counts as its approach to it (half a tread)."""
 
 
+def first_riser_x_m(terrain: Terrain) -> float | None:
+    """Where the terrain's first riser up stands along x; None if it has none."""
+    return next((f.x_start_m for f in terrain.features() if f.kind == "step_up"), None)
+
+
 def first_riser_reach(
     terrain: Terrain, trace: Mapping[str, np.ndarray], robot: str = "go1"
 ) -> dict[str, Any] | None:
@@ -149,10 +154,9 @@ def first_riser_reach(
     before the riser (NaN if it never came that close), and whether it reached over the riser
     (the whole foot beyond its face). What stops a climb shows here: feet that never lift as
     high as the riser, or front feet over it and hind feet not."""
-    risers = [f.x_start_m for f in terrain.features() if f.kind == "step_up"]
-    if not risers:
+    riser_x = first_riser_x_m(terrain)
+    if riser_x is None:
         return None
-    riser_x = risers[0]
     radius = get_robot(robot).legs.foot_radius_m
     feet = np.asarray(trace["foot_positions_m"], dtype=float)
     below, above = terrain.height_m([riser_x - 1e-6, riser_x + 1e-6])

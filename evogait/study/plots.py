@@ -20,7 +20,7 @@ from matplotlib.figure import Figure
 from evogait import paper
 from evogait.gait.reference import ReferenceGenerator
 from evogait.gait.trajectory import MARKER_PHASES, nominal_foot_position, sample
-from evogait.sim.measures import first_riser_reach
+from evogait.sim.measures import first_riser_x_m
 from evogait.sim.robot import JOINTS_PER_LEG, LEG_NAMES, NUM_JOINTS, get_robot, side_sign
 from evogait.sim.terrain import Terrain
 from evogait.store import atomic_write, results_root
@@ -592,14 +592,13 @@ def plot_feet_at_riser(
     robot: str = "go1",
     ax: Axes | None = None,
 ) -> Axes:
-    """How the feet met the terrain's first riser up (``measures.first_riser_reach``): each
-    foot's sole (its centre less the radius) in world x and z, and the base's centre, over the
-    terrain's profile, within ``span_m`` of the riser. Returns the Axes."""
-    ax = _axes(ax)
-    reach = first_riser_reach(terrain, trace, robot)
-    if reach is None:
+    """How the feet met the terrain's first riser up, as ``measures.first_riser_reach`` counts
+    it: each foot's sole (its centre less the radius) in world x and z, and the base's centre,
+    over the terrain's profile, within ``span_m`` of the riser. Returns the Axes."""
+    riser = first_riser_x_m(terrain)
+    if riser is None:
         raise ValueError(f"terrain {terrain.name!r} has no riser up")
-    riser = reach["riser_x_m"]
+    ax = _axes(ax)
     x = np.linspace(riser - span_m, riser + span_m, 400)
     ax.fill_between(x, terrain.height_m(x), -0.05, color="0.85", label="terrain")
     feet = np.asarray(trace["foot_positions_m"], dtype=float)
