@@ -370,9 +370,10 @@ def runs_table(profile: str, seeds: Iterable[int], root=None) -> pd.DataFrame:
 
     rows = []
     for config in study_grid(profile, tuple(seeds)):
-        row = _run_row(config, root)
-        if row is None:
+        episodes = run_episodes(config, root)
+        if episodes is None:
             continue
+        final = _final_reward(episodes, config)
         provenance = RunFolder(root, config.run_id).provenance()
         sessions = provenance.get("sessions") or [provenance]
         commits = dict.fromkeys(str(s.get("commit") or "?")[:7] for s in sessions)
@@ -386,21 +387,21 @@ def runs_table(profile: str, seeds: Iterable[int], root=None) -> pd.DataFrame:
             ", ".join(commits),
             ", ".join(machines),
             provenance.get("wall_time_s"),
-            row["final_reward"],
-            row["final_reward"] / row["reward_ceiling"],
-            row["success"],
+            final,
+            final / reward_ceiling(config),
+            _success(episodes, config),
         )
         entry: dict[str, Any] = dict(zip(RUNS_TABLE_COLUMNS, values, strict=True))
         record = walking_record(config, root, RUN_WALKING_TEST, compute=False)
         if record is not None:
-            episodes = pd.DataFrame(record["per_episode"])
+            walked = pd.DataFrame(record["per_episode"])
             entry.update(
                 test=f"{record['episodes']} × {record['duration_s']:g} s",
                 falls=record["falls"],
                 mean_speed_m_s=record["mean_speed_m_s"],
-                distance_m=f"{episodes['distance_m'].min():.2f}–{episodes['distance_m'].max():.2f}",
+                distance_m=f"{walked['distance_m'].min():.2f}–{walked['distance_m'].max():.2f}",
                 mean_power_w=record["mean_power_w"],
-                **{k: float(episodes[k].mean()) for k in FEATURE_COUNTS if k in episodes},
+                **{k: float(walked[k].mean()) for k in FEATURE_COUNTS if k in walked},
             )
         rows.append(entry)
     return (pd.DataFrame(rows) if rows else pd.DataFrame(columns=RUNS_TABLE_COLUMNS)).round(3)
