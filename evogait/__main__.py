@@ -1,5 +1,5 @@
-"""Command line: ``python -m evogait train|runs|evaluate|export|claims|reproduce|report``
-(``--help``)."""
+"""Command line: ``python -m evogait
+train|runs|evaluate|export|claims|reproduce|collect|report`` (``--help``)."""
 
 from __future__ import annotations
 
@@ -176,6 +176,17 @@ def main(argv: list[str] | None = None) -> int:
         "must see the store at the same path",
     )
     p_repro.add_argument("--results", default=None, help="results store root (default: results/)")
+    p_collect = sub.add_parser(
+        "collect",
+        help="carry the complete runs of a working store into this one, each with its rendered "
+        "notebook and 10 x 20 s walking test (made where missing), without its checkpoint",
+        formatter_class=formatter,
+    )
+    p_collect.add_argument("source", help="the working store (reproduce --results SOURCE)")
+    p_collect.add_argument("--only", nargs="*", default=[], help="run-id substrings to select")
+    p_collect.add_argument(
+        "--results", default=None, help="the store to carry them into (default: results/)"
+    )
     p_claims = sub.add_parser(
         "claims",
         help="judge the paper's claims on the store's runs now and print the table (writes "
@@ -216,6 +227,17 @@ def main(argv: list[str] | None = None) -> int:
                 args.workers,
                 args.address,
             )
+        elif args.command == "collect":
+            from evogait.study.collect import collect
+
+            collected = collect(args.source, args.results, args.only)
+            for run_id, why in collected.left:
+                print(f"left {run_id}: {why}")
+            print(
+                "\n".join(["written:", *map(str, collected.written)])
+                if collected.written
+                else "nothing to collect"
+            )
         elif args.command == "claims":
             from evogait.study.claims import claims_table
 
@@ -234,7 +256,8 @@ def main(argv: list[str] | None = None) -> int:
                 return 2
         elif args.command == "export":
             from evogait.store import results_root
-            from evogait.study.export import export_controller, stored_config
+            from evogait.study.evaluation import stored_config
+            from evogait.study.export import export_controller
 
             config = stored_config(args.run_id, args.results)
             out = args.out or results_root(args.results) / "controllers" / args.run_id

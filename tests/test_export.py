@@ -16,8 +16,8 @@ from evogait.learn.controller import MANIFEST, Controller, ControllerError
 from evogait.learn.model import make_model
 from evogait.sim.env import QuadrupedEnv
 from evogait.store import REPO_ROOT, RunFolder
-from evogait.study.evaluation import actor_state, load_policy
-from evogait.study.export import export_controller, stored_config
+from evogait.study.evaluation import actor_state, load_policy, stored_config
+from evogait.study.export import export_controller
 
 COMMITTED = sorted(
     p.name for p in (REPO_ROOT / "results" / "runs").iterdir() if (p / "summary.json").exists()

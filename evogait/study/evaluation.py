@@ -61,6 +61,19 @@ def _complete_run(config: RunConfig, root=None) -> RunFolder:
     return folder
 
 
+def stored_config(run_id: str, root=None) -> RunConfig:
+    """The configuration of a run in the store, by its id; an unknown id names the runs there."""
+    folder = RunFolder(root, run_id)
+    if not folder.file(RunFolder.CONFIG).exists():
+        runs = results_root(root) / "runs"
+        known = sorted(p.name for p in runs.iterdir()) if runs.exists() else []
+        raise CorruptRunError(f"no run {run_id!r} in {runs}; the store holds {known}")
+    config = RunConfig.from_dict(read_json(folder.file(RunFolder.CONFIG)))
+    if config.run_id != run_id:
+        raise CorruptRunError(f"{folder.path} holds the configuration of {config.run_id}")
+    return config
+
+
 def load_reference(config: RunConfig, root=None) -> ReferenceGenerator:
     """The final reference (v_a of ``reference.json``) of a complete run."""
     folder = _complete_run(config, root)

@@ -21,7 +21,7 @@ from evogait.learn.config import RunConfig
 from evogait.learn.controller import FORMAT, MANIFEST, file_sha256
 from evogait.sim.env import OBSERVATION_CLIP, OBSERVATION_LAYOUT, QuadrupedEnv
 from evogait.sim.robot import get_robot
-from evogait.store import CorruptRunError, RunFolder, read_json, results_root, write_json
+from evogait.store import CorruptRunError, RunFolder, write_json
 from evogait.study.evaluation import actor_state, load_reference
 
 ACTOR_FILE = "actor.onnx"
@@ -88,19 +88,6 @@ def actor_onnx(layers: list[tuple[np.ndarray, np.ndarray]], activation: str) -> 
     model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", ONNX_OPSET)])
     onnx.checker.check_model(model)
     return model
-
-
-def stored_config(run_id: str, root=None) -> RunConfig:
-    """The configuration of a run in the store, by its id; an unknown id names the runs there."""
-    folder = RunFolder(root, run_id)
-    if not folder.file(RunFolder.CONFIG).exists():
-        runs = results_root(root) / "runs"
-        known = sorted(p.name for p in runs.iterdir()) if runs.exists() else []
-        raise CorruptRunError(f"no run {run_id!r} in {runs}; the store holds {known}")
-    config = RunConfig.from_dict(read_json(folder.file(RunFolder.CONFIG)))
-    if config.run_id != run_id:
-        raise CorruptRunError(f"{folder.path} holds the configuration of {config.run_id}")
-    return config
 
 
 def manifest(config: RunConfig, root=None) -> dict[str, Any]:
