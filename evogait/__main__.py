@@ -126,6 +126,14 @@ def main(argv: list[str] | None = None) -> int:
         help="processes that evaluate the GA's candidates (same results as 1; paired rule)",
     )
     p_runs = sub.add_parser("runs", help="list the runs in the store", formatter_class=formatter)
+    p_runs.add_argument(
+        "--grid",
+        default=None,
+        choices=sorted(PROFILES),
+        help="list this profile's study grid instead, in its order, with each run's status and "
+        "an estimate of the training left",
+    )
+    p_runs.add_argument("--seeds", type=SEED, nargs="+", default=[0, 1, 2], help="seeds of --grid")
     p_runs.add_argument("--results", default=None, help="results store root (default: results/)")
     p_eval = sub.add_parser(
         "evaluate",
@@ -263,10 +271,27 @@ def main(argv: list[str] | None = None) -> int:
             out = args.out or results_root(args.results) / "controllers" / args.run_id
             print(f"controller of {args.run_id} in {export_controller(config, out, args.results)}")
         elif args.command == "runs":
-            from evogait.store import list_runs
+            if args.grid:
+                from evogait.study.experiments import grid_progress
 
-            runs = list_runs(args.results)
-            print(runs.to_string(index=False) if len(runs) else "no runs in the store")
+                grid = grid_progress(args.grid, tuple(args.seeds), args.results)
+                print(grid.to_string(index=False))
+                done = grid[grid["status"] == "complete"]
+                print(f"{len(done)} of the {len(grid)} runs complete", end="")
+                if len(done) and len(done) < len(grid):
+                    mean_s = done["wall_time_s"].mean()
+                    left_h = (len(grid) - len(done)) * mean_s / 3600
+                    print(
+                        f"; at their mean {mean_s / 60:.0f} min a run, about {left_h:.0f} "
+                        "core-hours of training left (less what the runs in progress have done)"
+                    )
+                else:
+                    print()
+            else:
+                from evogait.store import list_runs
+
+                runs = list_runs(args.results)
+                print(runs.to_string(index=False) if len(runs) else "no runs in the store")
         else:
             from evogait.study.evaluation import (
                 WalkingTestSettings,

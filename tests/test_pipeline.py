@@ -9,7 +9,7 @@ import pytest
 from evogait.learn.config import make_run_config
 from evogait.store import REPO_ROOT, RunFolder
 from evogait.study import pipeline
-from evogait.study.experiments import study_grid
+from evogait.study.experiments import grid_progress, study_grid
 from evogait.study.pipeline import reproduce
 
 
@@ -28,6 +28,17 @@ def test_grid_covers_the_papers_comparisons():
     assert {c.h_reading for c in first} == {"riser"}
     flight = [c for c in grid if c.h_reading == "flight"]
     assert grid[28:36] == flight and {c.group for c in flight} == {1, 2}
+
+
+def test_grid_progress_lists_the_grid_in_order_with_each_runs_status(smoke_store, tmp_path):
+    root, config = smoke_store  # group 2 on flat ground, complete
+    RunFolder(root, "g1-flat-sac-s0-smoke-00000000").path.mkdir()  # not of the grid: not listed
+    progress = grid_progress("smoke", (0,), root)
+    assert list(progress["run_id"]) == [c.run_id for c in study_grid("smoke", (0,))]
+    done = progress.set_index("run_id").loc[config.run_id]
+    assert done["status"] == "complete" and done["steps"] == config.schedule.total_steps
+    rest = progress[progress["run_id"] != config.run_id]
+    assert set(rest["status"]) == {"not started"} and (rest["steps"] == 0).all()
 
 
 def test_reproduce_trains_through_papermill_then_skips(tmp_path, capsys):

@@ -5,8 +5,11 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+import pandas as pd
+
 from evogait.learn.config import RunConfig, make_run_config
 from evogait.paper import FIG5_TERRAINS
+from evogait.store import list_runs
 
 UPDATE_RULE_TERRAINS = ("flat", "up_downslope")
 """§4.4 compares the update rules (groups 2, 3, 4) on these two terrains."""
@@ -51,3 +54,21 @@ def study_grid(profile: str, seeds: tuple[int, ...] = (0,)) -> list[RunConfig]:
         ],
     ]
     return [config for block in blocks for seed in seeds for config in block(seed)]
+
+
+def grid_progress(profile: str, seeds: tuple[int, ...], root=None) -> pd.DataFrame:
+    """How far a campaign has come: every run of ``study_grid(profile, seeds)`` in its order,
+    with its status in the store (``store.list_runs``; "not started" where it has no folder),
+    the steps it has done and the seconds it has trained."""
+    stored = list_runs(root)
+    known = stored.set_index("run_id") if len(stored) else pd.DataFrame()
+    rows = []
+    for config in study_grid(profile, seeds):
+        row = {"run_id": config.run_id, "status": "not started", "steps": 0, "wall_time_s": 0.0}
+        if config.run_id in known.index:
+            run = known.loc[config.run_id]
+            row.update(
+                status=run["status"], steps=run.get("steps"), wall_time_s=run.get("wall_time_s")
+            )
+        rows.append(row)
+    return pd.DataFrame(rows)
