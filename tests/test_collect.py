@@ -49,10 +49,14 @@ def test_a_run_still_training_is_left_in_the_working_store(smoke_store, tmp_path
     training = tmp_path / "working"
     shutil.copytree(RunFolder(source, config.run_id).path, training / "runs" / config.run_id)
     (training / "runs" / config.run_id / RunFolder.SUMMARY).unlink()
+    (training / "runs" / "g2-flat-sac-s1-smoke-0badf01d").mkdir()  # a folder left unreadable
     collected = collect(training, tmp_path / "committed", say=lambda _: None)
     assert collected.written == ()
-    ((run_id, why),) = collected.left
-    assert run_id == config.run_id and why.startswith("not complete")
+    (run_id, why), (broken, unreadable) = collected.left  # in the order of their ids
+    assert run_id == config.run_id and why.startswith(
+        f"not complete (step {config.schedule.total_steps})"
+    )
+    assert broken == "g2-flat-sac-s1-smoke-0badf01d" and "unreadable" in unreadable
     assert not (tmp_path / "committed" / "runs").exists()
 
 

@@ -14,7 +14,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
-from evogait.store import RunFolder, results_root
+from evogait.store import CorruptRunError, RunFolder, results_root
 from evogait.study.evaluation import RUN_WALKING_TEST, stored_config, walking_folder, walking_record
 from evogait.study.pipeline import train_run
 
@@ -67,7 +67,10 @@ def collect(source, dest=None, only: Iterable[str] = (), say=print) -> Collected
     for run_id in ids:
         there, here = RunFolder(source, run_id), RunFolder(dest, run_id)
         if not there.complete:
-            step = there.provenance().get("steps_done") if there.exists else None
+            try:
+                step = there.provenance().get("steps_done")
+            except CorruptRunError as e:
+                step = f"unreadable: {e}"
             left.append((run_id, f"not complete (step {step}); left in {source}"))
         elif here.complete and _policy_sha256(here) == _policy_sha256(there):
             left.append((run_id, f"already in {dest}"))
