@@ -396,6 +396,10 @@ CLAIMS: tuple[Claim, ...] = (
         "parallel_speedup",
         terrains=("flat", "upslope_downstairs"),
         rests_on=(54, 55, 56, 57),
+        shown_in=(
+            "figures/fig10_parallel_{profile}.png",
+            "notebooks/13_parallel_training_{profile}.ipynb",
+        ),
     ),
     Claim(
         "reward_constituents",

@@ -80,7 +80,7 @@ def test_every_claim_links_to_files_of_the_store():
     assert set(claims["verdict"]) <= {"smoke profile: not a result", "not yet run"}
     for row in claims.itertuples():
         links = [] if pd.isna(row.shown_in) else row.shown_in.split(";")
-        assert links or row.key == "parallel_halves_time", row.key
+        assert links, row.key
         for link in links:
             assert (Path(STORE) / link).exists(), f"{row.key}: {link}"
 
