@@ -18,6 +18,10 @@ Training: training steps/s of a group-2 run (Algorithm 3 with one reference upda
 fitness episodes included in the time) against stable-baselines3 SAC alone with the same
 hyperparameters on a null environment of the same dimensions.
 
+MKL's kernels on AMD (``evogait.cpu``): FastSAC's updates/s and the sgemm rate in fresh
+processes with MKL's vendor check bypassed and kept, alternately; on other processors there is
+nothing to compare.
+
 Parallel agents (§4.7): the same group-2 run trained by one process and by two agents on Ray
 (``--agents 2``), to the same number of steps with one reference update, in training steps/s of
 the run's own clock (the agents' start-up on Ray is printed apart); and, as the bound that
@@ -27,9 +31,15 @@ cores and the memory system as the agents do but never wait for one another.
 
 from __future__ import annotations
 
+import evogait  # noqa: F401  # before torch: it picks MKL's kernels (evogait.cpu)
+
+# isort: split
+import json
 import multiprocessing
 import os
 import statistics
+import subprocess
+import sys
 import tempfile
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -204,6 +214,61 @@ def bench_sac_update() -> None:
         print(f"  {name:<24}: {rate:8.1f} updates/s = {rate / ceiling:.2f} of the ceiling")
     ratio = median["FastSAC"] / median["SB3 SAC"]
     print(f"  ratio FastSAC / SB3     : {ratio:8.2f}  (target >= 1.4; >= 0.6 of the ceiling)")
+
+
+MKL_PROCESSES, MKL_UPDATES = 6, 150
+_MKL_CHILD = """
+import json, sys, time
+sys.path.insert(0, sys.argv[1])
+import bench
+import torch
+from evogait import cpu
+from evogait.learn.config import make_run_config
+from evogait.learn.sac import FastSAC
+torch.set_num_threads(1)
+model = bench._sac_with_full_buffer(FastSAC, make_run_config(2, "flat", 0, "paper"))
+model.train(10, model.batch_size)
+start = time.perf_counter()
+model.train(int(sys.argv[2]), model.batch_size)
+rate = int(sys.argv[2]) / (time.perf_counter() - start)
+print(json.dumps({"kernels": cpu.MKL_KERNELS, "sgemm": bench.sgemm_flops_per_s(), "rate": rate}))
+"""
+
+
+def bench_mkl_kernels() -> None:
+    from evogait import cpu
+
+    if cpu.cpu_vendor() != "AuthenticAMD":
+        print(f"MKL's kernels: a {cpu.cpu_vendor()} processor, nothing to compare")
+        return
+    results: dict[str, list[dict[str, Any]]] = {"bypassed": [], "kept": []}
+    for _ in range(MKL_PROCESSES):
+        for name in results:
+            env = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+            if name == "kept":
+                env[cpu.KEEP_ENV_VAR] = "keep"
+            here = os.path.dirname(os.path.abspath(__file__))
+            done = subprocess.run(
+                [sys.executable, "-c", _MKL_CHILD, here, str(MKL_UPDATES)],
+                env=env,
+                capture_output=True,
+                text=True,
+                check=True,
+            )
+            results[name].append(json.loads(done.stdout.strip().splitlines()[-1]))
+    print(
+        f"MKL's kernels on AMD: {MKL_PROCESSES} alternating fresh processes per choice, "
+        f"{MKL_UPDATES} FastSAC updates each, medians"
+    )
+    median = {}
+    for name, runs in results.items():
+        median[name] = statistics.median(r["rate"] for r in runs)
+        sgemm = statistics.median(r["sgemm"] for r in runs) / 1e9
+        print(
+            f"  vendor check {name:<9}: {median[name]:8.1f} updates/s, sgemm {sgemm:6.1f} GFLOP/s"
+        )
+        print(f"    ({runs[0]['kernels']})")
+    print(f"  ratio bypassed / kept   : {median['bypassed'] / median['kept']:8.2f}")
 
 
 GA_ROUNDS = 3
@@ -465,6 +530,7 @@ def bench_parallel() -> None:
 BENCHES = {
     "environment": bench_environment,
     "sac": bench_sac_update,
+    "mkl": bench_mkl_kernels,
     "ga": bench_ga_generation,
     "training": bench_training,
     "parallel": bench_parallel,

@@ -10,7 +10,11 @@ import importlib
 from collections.abc import Callable, Mapping
 from typing import Any
 
-import gymnasium
+from evogait.cpu import bypass_mkl_vendor_check
+
+bypass_mkl_vendor_check()  # before anything imports torch
+
+import gymnasium  # noqa: E402
 
 gymnasium.register(id="evogait/Quadruped-v0", entry_point="evogait.sim.env:QuadrupedEnv")
 

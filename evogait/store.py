@@ -31,6 +31,8 @@ from typing import Any, TypeVar
 import numpy as np
 import pandas as pd
 
+from evogait import cpu
+
 REPO_ROOT = Path(__file__).resolve().parents[1]
 RESULTS_ENV_VAR = "EVOGAIT_RESULTS"
 T = TypeVar("T")
@@ -158,6 +160,7 @@ def machine() -> dict[str, Any]:
         "platform": platform.platform(),
         "processor": model or platform.processor() or platform.machine(),
         "cpu_count": os.cpu_count(),
+        "mkl_kernels": cpu.MKL_KERNELS,
     }
 
 

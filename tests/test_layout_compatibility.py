@@ -2,19 +2,35 @@
 a run checkpointed by that code resumes under this one to what an uninterrupted run computes.
 
 ``data/old_layout_run/`` is a smoke run of group 2 on flat ground, seed 1, killed after its
-first checkpoint (step 100) by the flat package of commit a90c616.
+first checkpoint (step 100) by the flat package of commit a90c616, whose MKL kept its own
+kernels; both trainings here run with those kernels (``evogait.cpu``), in a process of their
+own, so that what is compared is the code alone.
 """
 
+import os
 import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import torch
 
+from evogait import cpu
 from evogait.learn.config import make_run_config
-from evogait.learn.training import train
 from evogait.store import REPO_ROOT, RunFolder, read_json
 
 OLD_LAYOUT_RUN = Path(__file__).parent / "data" / "old_layout_run"
+
+
+def _train_with_mkls_own_kernels(root: Path) -> RunFolder:
+    code = (
+        "import sys; from evogait.learn.config import make_run_config; "
+        "from evogait.learn.training import train; "
+        "train(make_run_config(2, 'flat', 1, 'smoke'), root=sys.argv[1], progress=False)"
+    )
+    env = {**os.environ, cpu.KEEP_ENV_VAR: "keep", "OMP_NUM_THREADS": "1"}
+    subprocess.run([sys.executable, "-c", code, str(root)], env=env, check=True)
+    return RunFolder(root, make_run_config(2, "flat", 1, "smoke").run_id)
 
 
 def test_committed_runs_keep_their_ids():
@@ -31,8 +47,8 @@ def test_a_checkpoint_of_the_flat_layout_resumes_to_the_uninterrupted_run(tmp_pa
     assert old.name == config.run_id
     root = tmp_path / "resumed"
     shutil.copytree(old, root / "runs" / old.name)
-    resumed = train(config, root=root, progress=False)
-    whole = train(config, root=tmp_path / "whole", progress=False)
+    resumed = _train_with_mkls_own_kernels(root)
+    whole = _train_with_mkls_own_kernels(tmp_path / "whole")
     assert resumed.complete
     assert resumed.episodes().equals(whole.episodes())
     assert resumed.candidates().equals(whole.candidates())

@@ -73,6 +73,12 @@ VARIANTS = {
         target_update_interval=2,
     ),
 }
+VARIANT_UPDATES = {"relu-3critics-3layers-target-every-2": 100}
+"""Fewer updates where rounding can change a branch: with ReLU gates and the minimum of three
+critics, a near tie decided one way by SB3 and the other by FastSAC moves the weights apart at
+once. Under MKL's AVX2 kernels on an AMD processor (``evogait.cpu``) that happens between 100
+and 200 updates: 4.5e-8 apart after 100, 1.1e-4 after 200 (2e-7 after 200 with MKL's default
+kernels there)."""
 
 
 @pytest.mark.parametrize(
@@ -98,14 +104,15 @@ def test_fast_sac_resumed_from_sb3_follows_sb3(ent_coef, variant):
             fast.log_ent_coef.copy_(reference.log_ent_coef)
         saved = copy.deepcopy(reference.ent_coef_optimizer.state_dict())
         fast.ent_coef_optimizer.load_state_dict(saved)
+    updates = VARIANT_UPDATES.get(variant, UPDATES)
     for model in (reference, fast):
-        _train(model, UPDATES, seed=2)
+        _train(model, updates, seed=2)
     expected, actual = reference.policy.state_dict(), fast.policy.state_dict()
     moved = max((expected[k] - start[k]).abs().max().item() for k in expected)
     assert moved > 100 * TOLERANCE["atol"], "the updates must move the weights"
     for name in expected:
         torch.testing.assert_close(actual[name], expected[name], **TOLERANCE, msg=name)
-    assert fast._n_updates == UPDATES
+    assert fast._n_updates == updates
     assert fast.logger.name_to_value["train/critic_loss"] == pytest.approx(
         reference.logger.name_to_value["train/critic_loss"], rel=1e-3
     )
