@@ -48,17 +48,19 @@ def _cache_folder() -> Path:
     return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "evogait"
 
 
-def _compiled_shim() -> Path | None:
-    """The shared object, compiled once into the cache (atomically); None without a compiler
-    or where compiling fails."""
+def _compiled_shim() -> Path | str:
+    """The shared object, compiled once into the cache (atomically), or why it is not there."""
     target = _cache_folder() / SHIM_NAME
     if target.exists():
         return target
     compiler = shutil.which(os.environ.get("CC", "cc")) or shutil.which("gcc")
     if compiler is None:
-        return None
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{SHIM_NAME}.", suffix=".tmp")
+        return "no C compiler to build the shim"
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{SHIM_NAME}.", suffix=".tmp")
+    except OSError as e:
+        return f"no room for the shim in {target.parent} ({e})"
     os.close(fd)
     try:
         done = subprocess.run(
@@ -68,7 +70,7 @@ def _compiled_shim() -> Path | None:
             capture_output=True,
         )
         if done.returncode != 0:
-            return None
+            return f"{compiler} could not build the shim ({done.stderr.strip()[:200]})"
         os.replace(tmp, target)
     finally:
         if os.path.exists(tmp):
@@ -89,8 +91,8 @@ def bypass_mkl_vendor_check() -> str:
         why = f"{vendor or 'unknown'} processor"
     elif "torch" in sys.modules:
         why = "torch was imported before evogait"
-    elif (shim := _compiled_shim()) is None:
-        why = "no C compiler to build the shim"
+    elif isinstance(shim := _compiled_shim(), str):
+        why = shim
     else:
         try:
             ctypes.CDLL(str(shim), mode=ctypes.RTLD_GLOBAL)

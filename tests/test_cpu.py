@@ -65,6 +65,14 @@ def test_without_a_compiler_mkl_keeps_its_default(tmp_path):
         assert report["kernels"] == "MKL's default: no C compiler to build the shim"
 
 
+def test_an_unwritable_cache_leaves_mkl_its_default(tmp_path):
+    blocked = tmp_path / "a-file"
+    blocked.write_text("")  # the cache folder would have to be inside a file
+    report = _report("evogait", XDG_CACHE_HOME=str(blocked))
+    if cpu.cpu_vendor() == "AuthenticAMD":
+        assert report["kernels"].startswith("MKL's default: no room for the shim in ")
+
+
 def test_the_provenance_records_the_kernels():
     assert machine()["mkl_kernels"] == cpu.MKL_KERNELS
     assert not cpu.MKL_KERNELS.startswith("not decided")  # decided when evogait was imported
