@@ -13,6 +13,7 @@ Nothing is pickled: JSON, CSV, ``.npz`` without objects and torch state dicts.
 from __future__ import annotations
 
 import fcntl
+import hashlib
 import json
 import os
 import platform
@@ -263,6 +264,11 @@ class RunFolder:
 
     def candidates(self) -> pd.DataFrame:
         return read_table(self.file(self.CANDIDATES))
+
+    def policy_sha256(self) -> str:
+        """SHA-256 of the run's final policy weights (``policy.pt``): what tells two copies of
+        a run, or a record made of another policy, apart."""
+        return hashlib.sha256(self.file(self.POLICY).read_bytes()).hexdigest()
 
     def references(self) -> list[dict[str, Any]]:
         path = self.file(self.REFERENCES)

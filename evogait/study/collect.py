@@ -7,7 +7,6 @@ test run (and recorded in the working store too) where missing. Runs still train
 
 from __future__ import annotations
 
-import hashlib
 import shutil
 import tempfile
 from collections.abc import Iterable
@@ -16,7 +15,7 @@ from pathlib import Path
 
 from evogait.store import CorruptRunError, RunFolder, results_root
 from evogait.study.evaluation import RUN_WALKING_TEST, stored_config, walking_folder, walking_record
-from evogait.study.pipeline import train_run
+from evogait.study.pipeline import rendered_run_notebook, train_run
 
 LEFT_OUT = (RunFolder.CHECKPOINT, f"{RunFolder.CHECKPOINT}.*", ".*.tmp")
 """What of a run's folder stays in the working store: the full training state, from which only
@@ -31,14 +30,6 @@ class Collected:
 
     written: tuple[Path, ...]
     left: tuple[tuple[str, str], ...]
-
-
-def _policy_sha256(folder: RunFolder) -> str:
-    return hashlib.sha256(folder.file(RunFolder.POLICY).read_bytes()).hexdigest()
-
-
-def _rendered_notebook(root: Path, run_id: str) -> Path:
-    return root / "notebooks" / "runs" / f"{run_id}.ipynb"
 
 
 def collect(source, dest=None, only: Iterable[str] = (), say=print) -> Collected:
@@ -72,7 +63,7 @@ def collect(source, dest=None, only: Iterable[str] = (), say=print) -> Collected
             except CorruptRunError as e:
                 step = f"unreadable: {e}"
             left.append((run_id, f"not complete (step {step}); left in {source}"))
-        elif here.complete and _policy_sha256(here) == _policy_sha256(there):
+        elif here.complete and here.policy_sha256() == there.policy_sha256():
             left.append((run_id, f"already in {dest}"))
         elif here.exists:
             state = "with another policy" if here.complete else "incomplete"
@@ -87,15 +78,15 @@ def collect(source, dest=None, only: Iterable[str] = (), say=print) -> Collected
     written: list[Path] = []
     for run_id in wanted:
         config = stored_config(run_id, source)
-        if not _rendered_notebook(source, run_id).exists():
+        if not rendered_run_notebook(source, run_id).exists():
             say(f"{run_id}: rendering its training notebook")
             outcome, _ = train_run(config, source, say)
-            if not _rendered_notebook(source, run_id).exists():
+            if not rendered_run_notebook(source, run_id).exists():
                 raise RuntimeError(f"{run_id}: its training notebook was not rendered ({outcome})")
         say(f"{run_id}: its walking test ({RUN_WALKING_TEST.name(config)})")
         walking_record(config, source, RUN_WALKING_TEST)
         parts = {
-            _rendered_notebook(source, run_id): _rendered_notebook(dest, run_id),
+            rendered_run_notebook(source, run_id): rendered_run_notebook(dest, run_id),
             walking_folder(config, source): walking_folder(config, dest),
             RunFolder(source, run_id).path: RunFolder(dest, run_id).path,
         }

@@ -290,8 +290,7 @@ def walking_folder(config: RunConfig, root=None) -> Path:
 
 def _policy_digest(config: RunConfig, root=None) -> str:
     """SHA-256 of the run's final policy weights: a record of another policy is stale."""
-    path = _complete_run(config, root).file(RunFolder.POLICY)
-    return hashlib.sha256(path.read_bytes()).hexdigest()
+    return _complete_run(config, root).policy_sha256()
 
 
 def walking_record(

@@ -185,6 +185,11 @@ class _Progress:
 LEFT_TO_ANOTHER = "left to the process that trains it"
 
 
+def rendered_run_notebook(root: Path, run_id: str) -> Path:
+    """Where a run's rendered training notebook lives in the store ``root``."""
+    return root / "notebooks" / "runs" / f"{run_id}.ipynb"
+
+
 def train_run(config: RunConfig, root: Path, say=print) -> tuple[str, float | None]:
     """Train (or resume, or only render) one run of the grid through its notebook, under the
     run's training lock: papermill inherits the locked descriptor (so the lock lives as long as
@@ -192,7 +197,7 @@ def train_run(config: RunConfig, root: Path, say=print) -> tuple[str, float | No
     ("complete, skipped", "done", ``LEFT_TO_ANOTHER`` ..., or "failed: ...") and the seconds it
     trained."""
     folder = RunFolder(root, config.run_id)
-    rendered = root / "notebooks" / "runs" / f"{config.run_id}.ipynb"
+    rendered = rendered_run_notebook(root, config.run_id)
     if folder.complete and rendered.exists():
         return "complete, skipped", None
     try:
