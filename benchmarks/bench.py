@@ -241,13 +241,13 @@ def bench_mkl_kernels() -> None:
     if cpu.cpu_vendor() != "AuthenticAMD":
         print(f"MKL's kernels: a {cpu.cpu_vendor()} processor, nothing to compare")
         return
+    here = os.path.dirname(os.path.abspath(__file__))
     results: dict[str, list[dict[str, Any]]] = {"bypassed": [], "kept": []}
     for _ in range(MKL_PROCESSES):
         for name in results:
             env = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
             if name == "kept":
                 env[cpu.KEEP_ENV_VAR] = "keep"
-            here = os.path.dirname(os.path.abspath(__file__))
             done = subprocess.run(
                 [sys.executable, "-c", _MKL_CHILD, here, str(MKL_UPDATES)],
                 env=env,
