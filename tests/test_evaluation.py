@@ -227,6 +227,22 @@ def test_evaluate_run_returns_the_trace_with_wsm_and_power(smoke_store):
     assert np.any(pushed["push_force_n"][pushed["time_s"] > 1.0])
 
 
+def test_the_reference_alone_is_walked_with_a_zero_residual_and_stored_apart(smoke_store):
+    root, config = smoke_store
+    alone = evaluation.walking_trace(config, root, duration_s=0.4, reference_only=True)
+    reference = evaluation.load_reference(config, root)
+    reference.reset()
+    expected = []
+    for _ in alone["time_s"]:  # Eq. (10) with Δq = 0: the joints are sent the reference itself
+        expected.append(reference.joint_targets())
+        reference.advance(config.env.control_period_s)
+    np.testing.assert_allclose(alone["joint_targets_rad"], expected, atol=1e-12)
+    policy = evaluation.walking_trace(config, root, duration_s=0.4)
+    assert not np.allclose(policy["joint_targets_rad"], alone["joint_targets_rad"])
+    names = sorted(p.name for p in evaluation.walking_folder(config, root).glob("trace-d0.4s-*"))
+    assert names == ["trace-d0.4s-pushes_off-reference_only.npz", "trace-d0.4s-pushes_off.npz"]
+
+
 def test_walking_test_meets_the_same_pushes_for_every_policy(smoke_store):
     root, config = smoke_store
     calm = walking_test(config, root, episodes=2, duration_s=0.6)

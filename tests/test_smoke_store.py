@@ -37,7 +37,10 @@ def test_the_walking_tables_have_every_condition():
     assert set(terrains["condition"]) == set(FIG5_TERRAINS)
     assert (terrains["run_id"] != "not yet run").all()
     risers = _table("riser_reach_smoke")  # groups 1, 2 on both stairs ascents, both h readings
-    assert len(risers) == 8 and set(risers["test"]) == {"6 s"}
+    assert len(risers) == 16 and set(risers["test"]) == {"6 s"}
+    walkers = risers.groupby("walker")["run_id"].apply(sorted)  # each run's policy and reference
+    assert list(walkers.index) == ["policy", "reference alone"]
+    assert walkers["policy"] == walkers["reference alone"]
     assert set(risers["rise_m"]) == {0.15, 0.075} and risers["base_furthest_x_m"].notna().all()
 
 

@@ -32,6 +32,7 @@ from evogait.sim.measures import (
     walking_measures,
     wsm_trace_m,
 )
+from evogait.sim.robot import NUM_JOINTS
 from evogait.sim.terrain import get_terrain
 from evogait.store import (
     CorruptRunError,
@@ -108,6 +109,15 @@ def load_policy(config: RunConfig, root=None):
         ) from None
     env.close()
     return model, load_reference(config, root)
+
+
+class ZeroResidual:
+    """A stand-in for a run's policy whose residual is always zero: the joints follow the
+    reference alone (Eq. (10) with Δq = 0), which shows what the reference gait does by itself
+    and, beside the policy's rollout, what the policy adds to it."""
+
+    def predict(self, obs, deterministic: bool = True) -> tuple[np.ndarray, None]:
+        return np.zeros(NUM_JOINTS, dtype=np.float32), None
 
 
 TRACE_KEYS = (
@@ -335,12 +345,15 @@ def walking_trace(
     root=None,
     duration_s: float = paper.WALKING_WINDOW_S,
     pushes: bool | None = None,
+    reference_only: bool = False,
 ) -> dict[str, np.ndarray]:
     """``evaluate_run``'s trace of a complete run (seed 0), from the store when it holds one of
-    the same policy and settings, else simulated and written there (``walking_folder``)."""
+    the same policy and settings, else simulated and written there (``walking_folder``); with
+    ``reference_only``, that of its final reference alone (``ZeroResidual``)."""
     resolved = config.env.pushes if pushes is None else pushes
     folder = walking_folder(config, root)
-    path = folder / f"trace-d{duration_s:g}s-{_pushes_tag(resolved)}.npz"
+    alone = "-reference_only" if reference_only else ""
+    path = folder / f"trace-d{duration_s:g}s-{_pushes_tag(resolved)}{alone}.npz"
     digest = np.array(_policy_digest(config, root))
 
     def recorded() -> dict[str, np.ndarray] | None:
@@ -349,7 +362,9 @@ def walking_trace(
         return trace if valid else None
 
     def make() -> dict[str, np.ndarray]:
-        trace = evaluate_run(config, root, pushes=pushes, duration_s=duration_s)
+        trace = evaluate_run(
+            config, root, pushes=pushes, duration_s=duration_s, reference_only=reference_only
+        )
         trace["policy_sha256"] = digest
         write_arrays(path, trace)
         return trace
@@ -364,12 +379,13 @@ def evaluate_run(
     pushes: bool | None = None,
     duration_s: float = 6.0,
     seed: int = 0,
+    reference_only: bool = False,
 ) -> dict[str, np.ndarray]:
     """§4.6's test of a complete run: one deterministic episode of ``duration_s`` seconds of its
-    final policy on its reference and terrain; ``rollout``'s trace plus ``wsm_m`` (n,),
-    ``terrain_height_m`` (n,) under the base, ``foot_positions_hip_m`` (n, 4, 3) and the final
-    reference's ``reference_parameters``. ``power_w`` (n,) is Eq. (12) averaged over each
-    step's substeps.
+    final policy (with ``reference_only``, of ``ZeroResidual``) on its reference and terrain;
+    ``rollout``'s trace plus ``wsm_m`` (n,), ``terrain_height_m`` (n,) under the base,
+    ``foot_positions_hip_m`` (n, 4, 3) and the final reference's ``reference_parameters``.
+    ``power_w`` (n,) is Eq. (12) averaged over each step's substeps.
 
     ``pushes`` (None: the run's own setting) switches §4.6's external pushes on or off.
     ``desired_speed`` (None: the run's) changes V_d of the rewards only: the policy does not
@@ -378,7 +394,10 @@ def evaluate_run(
     """
     if not duration_s > 0:
         raise ValueError(f"duration_s must be positive, got {duration_s}")
-    model, reference = load_policy(config, root)
+    if reference_only:
+        model, reference = ZeroResidual(), load_reference(config, root)
+    else:
+        model, reference = load_policy(config, root)
     overrides: dict[str, Any] = {}
     if desired_speed is not None:
         overrides["desired_speed_m_s"] = float(desired_speed)

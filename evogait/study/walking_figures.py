@@ -52,11 +52,14 @@ class WalkingFigures:
             self.missing.append(config.run_id)
         return False
 
-    def trace_of(self, config: RunConfig) -> dict[str, Any] | None:
-        """The run's §4.6 trace over ``duration_s`` (recorded in the store), None if not yet run."""
+    def trace_of(self, config: RunConfig, reference_only: bool = False) -> dict[str, Any] | None:
+        """The run's §4.6 trace over ``duration_s`` (recorded in the store), None if not yet run;
+        with ``reference_only``, that of its final reference alone (zero residual)."""
         if not self.complete(config):
             return None
-        return evaluation.walking_trace(config, self.root, self.duration_s)
+        return evaluation.walking_trace(
+            config, self.root, self.duration_s, reference_only=reference_only
+        )
 
     def record_of(
         self, config: RunConfig, settings=evaluation.STUDY_WALKING_TEST
