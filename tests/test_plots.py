@@ -111,6 +111,20 @@ def test_episode_ends_stack_by_reason_and_mark_the_risers():
     assert risers == shown and 0.5 in risers
 
 
+def test_swing_apexes_run_to_the_end_step_and_mark_kept_references():
+    import pandas as pd
+
+    updates = pd.DataFrame(
+        {"step": [0, 50, 100], "accepted": [True, True, False], "swing_apex_m": [0.15, 0.1, 0.1]}
+    )
+    ax = plots.plot_swing_apexes({"flat": updates}, {"riser": 0.15, "reach": 0.185}, 150)
+    line, kept = ax.lines[:2]
+    assert list(line.get_xdata()) == [0, 50, 100, 150]
+    assert list(line.get_ydata()) == [0.15, 0.1, 0.1, 0.1]
+    assert list(kept.get_xdata()) == [100]
+    assert sorted(float(h.get_ydata()[0]) for h in ax.lines[2:]) == [0.15, 0.185]
+
+
 def test_feet_at_the_riser_draw_each_sole_and_the_base_over_the_profile(riser_trace):
     from evogait.sim.terrain import get_terrain
 

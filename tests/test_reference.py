@@ -101,6 +101,16 @@ def test_feet_follow_the_markers(go1_reference):
     )
 
 
+def test_the_swing_apex_is_psi_and_moves_with_the_apex_marker(go1_reference):
+    psi = go1_reference.trajectory.clearance_m
+    assert go1_reference.swing_apex_m() == pytest.approx(psi, abs=0.003)  # the RBFN's fit
+    lower = np.zeros(12)
+    lower[7] = -0.04  # p4, the apex marker, 4 cm down
+    assert go1_reference.with_parameters(lower).swing_apex_m() == pytest.approx(
+        psi - 0.04, abs=0.005
+    )
+
+
 def test_bad_parameter_vector_rejected(go1_reference):
     with pytest.raises(ValueError):
         go1_reference.with_parameters(np.zeros(11))

@@ -190,6 +190,13 @@ class ReferenceGenerator:
         return initial_markers(self.trajectory) + self._offsets.reshape(-1, 2)
 
     # --- inspection -----------------------------------------------------------------------------
+    def swing_apex_m(self, samples: int = 200) -> float:
+        """The highest the reference lifts a foot above its standing position over one cycle
+        [m]: φ0's clearance ψ as the markers' offsets v_a have moved it, on the RBFN's output
+        (what the joints are sent)."""
+        times = np.linspace(0.0, self.period_s, samples, endpoint=False)
+        return float(self.foot_offsets_at(times)[:, 0, 1].max())
+
     def phase_fractions(self) -> np.ndarray:
         """(4,) each leg's phase as a fraction of the period in [0, 1)."""
         return leg_phase_fractions(self._oscillator.state, TROT_PHASE_OFFSETS_RAD)
