@@ -249,7 +249,7 @@ CLAIMS: tuple[Claim, ...] = (
         shown_in=(
             "figures/fig5c_{profile}.png",
             "figures/riser_reach_{profile}.png",
-            "figures/swing_apex_{profile}.png",
+            "figures/swing_lift_{profile}.png",
             _FIG5,
             _FIG8,
         ),

@@ -1,12 +1,10 @@
 """``study.data``, the study's reader of the store: the final window, Fig. 11's window and
 Fig. 5's curves per group and terrain."""
 
-import numpy as np
 import pandas as pd
 import pytest
 
 from evogait.learn.config import make_run_config
-from evogait.learn.model import base_reference
 from evogait.store import RunFolder, write_json, write_table
 from evogait.study import data
 
@@ -48,20 +46,6 @@ def test_group_curves_hold_each_terrains_complete_groups(smoke_store):
     curve = curves["flat"][2]
     assert curve.equals(data.training_curve([config], root))
     assert (curve["seeds"] == 1).all() and curve["step"].is_monotonic_increasing
-
-
-def test_reference_updates_start_at_phi0_and_follow_each_update(smoke_store):
-    root, config = smoke_store  # group 2 on flat ground, complete
-    updates = data.reference_updates(config, root)
-    stored = RunFolder(root, config.run_id).references()
-    assert len(stored) > 0 and len(updates) == 1 + len(stored)
-    assert list(updates["step"]) == [0, *(u["step"] for u in stored)]
-    assert list(updates["accepted"]) == [True, *(u["accepted"] for u in stored)]
-    phi0 = base_reference(config)
-    assert updates["swing_apex_m"].iloc[0] == phi0.swing_apex_m()
-    last = phi0.with_parameters(np.array(stored[-1]["parameters"]))
-    assert updates["swing_apex_m"].iloc[-1] == last.swing_apex_m()
-    assert data.reference_updates(make_run_config(2, "flat", 9, "smoke"), root) is None
 
 
 def _updated_run(tmp_path, selection: str, accepted: bool) -> RunFolder:

@@ -227,7 +227,9 @@ def test_evaluate_run_returns_the_trace_with_wsm_and_power(smoke_store):
     assert np.any(pushed["push_force_n"][pushed["time_s"] > 1.0])
 
 
-def test_the_reference_alone_is_walked_with_a_zero_residual_and_stored_apart(smoke_store):
+def test_the_reference_alone_is_walked_with_a_zero_residual_and_stored_apart(
+    smoke_store, monkeypatch
+):
     root, config = smoke_store
     alone = evaluation.walking_trace(config, root, duration_s=0.4, reference_only=True)
     reference = evaluation.load_reference(config, root)
@@ -239,8 +241,41 @@ def test_the_reference_alone_is_walked_with_a_zero_residual_and_stored_apart(smo
     np.testing.assert_allclose(alone["joint_targets_rad"], expected, atol=1e-12)
     policy = evaluation.walking_trace(config, root, duration_s=0.4)
     assert not np.allclose(policy["joint_targets_rad"], alone["joint_targets_rad"])
-    names = sorted(p.name for p in evaluation.walking_folder(config, root).glob("trace-d0.4s-*"))
+    folder = evaluation.walking_folder(config, root)
+    names = sorted(p.name for p in folder.glob("trace-d0.4s-pushes_off*"))
     assert names == ["trace-d0.4s-pushes_off-reference_only.npz", "trace-d0.4s-pushes_off.npz"]
+
+    def no_simulation(*args, **kwargs):
+        raise AssertionError("simulated again")
+
+    monkeypatch.setattr(evaluation, "evaluate_run", no_simulation)
+    again = evaluation.walking_trace(config, root, duration_s=0.4, reference_only=True)
+    np.testing.assert_array_equal(again["joint_targets_rad"], alone["joint_targets_rad"])
+    final = RunFolder(root, config.run_id).file("reference.json")
+    stored = final.read_text()
+    moved = json.loads(stored)
+    moved["parameters"] = [p + 0.01 for p in moved["parameters"]]
+    final.write_text(json.dumps(moved))  # another final reference: its trace is stale
+    try:
+        with pytest.raises(AssertionError, match="simulated again"):
+            evaluation.walking_trace(config, root, duration_s=0.4, reference_only=True)
+    finally:
+        final.write_text(stored)  # the module's other tests share the store
+
+
+def test_reference_updates_start_at_phi0_and_follow_each_update(smoke_store):
+    root, config = smoke_store  # group 2 on flat ground, complete
+    updates = evaluation.reference_updates(config, root)
+    stored = RunFolder(root, config.run_id).references()
+    assert len(stored) > 0 and len(updates) == 1 + len(stored)
+    assert list(updates["step"]) == [0, *(u["step"] for u in stored)]
+    assert list(updates["kept"]) == [False, *(not u["accepted"] for u in stored)]
+    phi0 = evaluation.base_reference(config)
+    assert tuple(updates.loc[0, ["swing_apex_m", "swing_lift_m"]]) == phi0.swing_heights_m()
+    final = evaluation.load_reference(config, root)  # reference.json: the last update's
+    assert tuple(updates.iloc[-1][["swing_apex_m", "swing_lift_m"]]) == final.swing_heights_m()
+    with pytest.raises(CorruptRunError, match="no run"):
+        evaluation.reference_updates(make_run_config(2, "flat", 9, "smoke"), root)
 
 
 def test_walking_test_meets_the_same_pushes_for_every_policy(smoke_store):

@@ -111,18 +111,16 @@ def test_episode_ends_stack_by_reason_and_mark_the_risers():
     assert risers == shown and 0.5 in risers
 
 
-def test_swing_apexes_run_to_the_end_step_and_mark_kept_references():
-    import pandas as pd
-
+def test_swing_lifts_run_to_the_end_step_and_mark_kept_references():
     updates = pd.DataFrame(
-        {"step": [0, 50, 100], "accepted": [True, True, False], "swing_apex_m": [0.15, 0.1, 0.1]}
+        {"step": [0, 50, 100], "kept": [False, False, True], "swing_lift_m": [0.16, 0.11, 0.11]}
     )
-    ax = plots.plot_swing_apexes({"flat": updates}, {"riser": 0.15, "reach": 0.185}, 150)
+    ax = plots.plot_swing_lifts({"flat": updates}, {"riser": 0.15, "half": 0.075}, 150)
     line, kept = ax.lines[:2]
     assert list(line.get_xdata()) == [0, 50, 100, 150]
-    assert list(line.get_ydata()) == [0.15, 0.1, 0.1, 0.1]
+    assert list(line.get_ydata()) == [0.16, 0.11, 0.11, 0.11]
     assert list(kept.get_xdata()) == [100]
-    assert sorted(float(h.get_ydata()[0]) for h in ax.lines[2:]) == [0.15, 0.185]
+    assert sorted(float(h.get_ydata()[0]) for h in ax.lines[2:]) == [0.075, 0.15]
 
 
 def test_feet_at_the_riser_draw_each_sole_and_the_base_over_the_profile(riser_trace):

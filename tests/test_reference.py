@@ -101,14 +101,17 @@ def test_feet_follow_the_markers(go1_reference):
     )
 
 
-def test_the_swing_apex_is_psi_and_moves_with_the_apex_marker(go1_reference):
-    psi = go1_reference.trajectory.clearance_m
-    assert go1_reference.swing_apex_m() == pytest.approx(psi, abs=0.003)  # the RBFN's fit
+def test_the_swing_is_psi_above_the_standing_foot_and_more_above_the_stance(go1_reference):
+    shape = go1_reference.trajectory
+    apex, lift = go1_reference.swing_heights_m()
+    assert apex == pytest.approx(shape.clearance_m, abs=0.003)  # the RBFN's fit of φ0
+    z = go1_reference.foot_offsets_at(np.linspace(0, PERIOD_S, 400))[:, 2, 1]  # any leg
+    assert lift == pytest.approx(z.max() - z.min(), abs=0.002)
+    assert lift >= shape.clearance_m + shape.penetration_m  # stance dips to −δ or below
     lower = np.zeros(12)
     lower[7] = -0.04  # p4, the apex marker, 4 cm down
-    assert go1_reference.with_parameters(lower).swing_apex_m() == pytest.approx(
-        psi - 0.04, abs=0.005
-    )
+    lowered = go1_reference.with_parameters(lower).swing_heights_m()
+    np.testing.assert_allclose(lowered, (apex - 0.04, lift - 0.04), atol=0.005)
 
 
 def test_bad_parameter_vector_rejected(go1_reference):

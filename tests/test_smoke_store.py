@@ -59,7 +59,7 @@ def test_every_figure_panel_is_drawn():
     expected = {f"fig6{c}_flat_smoke" for c in "abcdefgh"}
     expected |= {f"fig6{c}_upslope_downstairs_smoke" for c in "ijklmn"}
     expected |= {"fig7_upslope_downstairs_smoke", "fig8_terrain_power_smoke"}
-    expected |= {"fig9_terrain_wsm_smoke", "fig11_smoke", "riser_reach_smoke", "swing_apex_smoke"}
+    expected |= {"fig9_terrain_wsm_smoke", "fig11_smoke", "riser_reach_smoke", "swing_lift_smoke"}
     expected |= {f"fig5{c}_smoke" for c in "bcdef"}
     assert expected <= figures
 

@@ -190,12 +190,15 @@ class ReferenceGenerator:
         return initial_markers(self.trajectory) + self._offsets.reshape(-1, 2)
 
     # --- inspection -----------------------------------------------------------------------------
-    def swing_apex_m(self, samples: int = 200) -> float:
-        """The highest the reference lifts a foot above its standing position over one cycle
-        [m]: φ0's clearance ψ as the markers' offsets v_a have moved it, on the RBFN's output
-        (what the joints are sent)."""
+    def swing_heights_m(self, samples: int = 200) -> tuple[float, float]:
+        """How high the reference swings a foot over one cycle, as commanded (the RBFN's foot
+        offsets, before the inverse kinematics, the joint limits and the PD loop's lag) [m]:
+        the apex above the standing foot (φ0's clearance ψ as v_a has moved it; compare with
+        ``trajectory.max_foot_lift_m``), and the apex above the lowest point of the cycle, the
+        stance, which is the lift a riser must be cleared by."""
         times = np.linspace(0.0, self.period_s, samples, endpoint=False)
-        return float(self.foot_offsets_at(times)[:, 0, 1].max())
+        z = self.foot_offsets_at(times)[..., 1]  # every leg follows one path, phase-shifted
+        return float(z.max()), float(z.max() - z.min())
 
     def phase_fractions(self) -> np.ndarray:
         """(4,) each leg's phase as a fraction of the period in [0, 1)."""

@@ -25,7 +25,6 @@ import pandas as pd
 
 from evogait import paper
 from evogait.learn.config import PROFILES, RunConfig, make_run_config
-from evogait.learn.model import base_reference
 from evogait.sim.measures import FEATURE_COUNTS
 from evogait.sim.rewards import RewardWeights
 from evogait.sim.terrain import DEFAULT_H_READING
@@ -129,29 +128,6 @@ def final_fitness(folder: RunFolder) -> float | None:
     ]
     means = looked_again.groupby("candidate")["fitness"].mean()
     return float(means.drop(-1).max() if accepted else means[-1])
-
-
-def reference_updates(config: RunConfig, root=None) -> pd.DataFrame | None:
-    """The reference in force from the start (φ0, step 0) and after each of a run's updates
-    (``references.json``): the step, whether the update accepted a candidate, and the swing
-    apex of the reference then in force (``ReferenceGenerator.swing_apex_m``), which shows how
-    the updates reshaped the swing; None for a run not complete."""
-    folder = RunFolder(root, config.run_id)
-    if not folder.complete:
-        return None
-    initial = base_reference(config)
-    rows = [{"update": 0, "step": 0, "accepted": True, "swing_apex_m": initial.swing_apex_m()}]
-    for u in folder.references():
-        reference = initial.with_parameters(np.asarray(u["parameters"], dtype=float))
-        rows.append(
-            {
-                "update": int(u["update"]),
-                "step": int(u["step"]),
-                "accepted": bool(u.get("accepted", True)),
-                "swing_apex_m": reference.swing_apex_m(),
-            }
-        )
-    return pd.DataFrame(rows)
 
 
 def training_curve(configs: Iterable[RunConfig], root=None, bins: int = 40) -> pd.DataFrame | None:

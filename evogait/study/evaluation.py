@@ -82,6 +82,33 @@ def load_reference(config: RunConfig, root=None) -> ReferenceGenerator:
     return base_reference(config).with_parameters(params)
 
 
+def reference_updates(config: RunConfig, root=None) -> pd.DataFrame:
+    """The reference in force from the start (φ0, step 0) and after each of a complete run's
+    updates (``references.json``): the step, whether the update kept its reference (no
+    candidate accepted; False for φ0), and the swing of the reference then in force
+    (``ReferenceGenerator.swing_heights_m``: ``swing_apex_m`` above the standing foot,
+    ``swing_lift_m`` above the stance), which shows how the updates reshaped the swing."""
+    folder = _complete_run(config, root)
+    initial = base_reference(config)
+    in_force = [(0, 0, False, initial)]
+    for u in folder.references():
+        reference = initial.with_parameters(np.asarray(u["parameters"], dtype=float))
+        in_force.append((int(u["update"]), int(u["step"]), not u["accepted"], reference))
+    rows = []
+    for update, step, kept, reference in in_force:
+        apex, lift = reference.swing_heights_m()
+        rows.append(
+            {
+                "update": update,
+                "step": step,
+                "kept": kept,
+                "swing_apex_m": apex,
+                "swing_lift_m": lift,
+            }
+        )
+    return pd.DataFrame(rows)
+
+
 def actor_state(weights: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
     """The actor's weights from a ``policy.pt``: the actor's own state (what runs write) or,
     from the runs that saved the whole policy, its ``actor.`` entries."""
@@ -348,17 +375,23 @@ def walking_trace(
     reference_only: bool = False,
 ) -> dict[str, np.ndarray]:
     """``evaluate_run``'s trace of a complete run (seed 0), from the store when it holds one of
-    the same policy and settings, else simulated and written there (``walking_folder``); with
-    ``reference_only``, that of its final reference alone (``ZeroResidual``)."""
+    the same policy, final reference and settings, else simulated and written there
+    (``walking_folder``); with ``reference_only``, that of its final reference alone
+    (``ZeroResidual``)."""
     resolved = config.env.pushes if pushes is None else pushes
     folder = walking_folder(config, root)
     alone = "-reference_only" if reference_only else ""
     path = folder / f"trace-d{duration_s:g}s-{_pushes_tag(resolved)}{alone}.npz"
     digest = np.array(_policy_digest(config, root))
+    parameters = load_reference(config, root).parameter_vector
 
     def recorded() -> dict[str, np.ndarray] | None:
         trace = read_arrays(path) if path.exists() else None
-        valid = trace is not None and str(trace.get("policy_sha256")) == str(digest)
+        valid = (
+            trace is not None
+            and str(trace.get("policy_sha256")) == str(digest)
+            and np.array_equal(trace.get("reference_parameters"), parameters)
+        )
         return trace if valid else None
 
     def make() -> dict[str, np.ndarray]:

@@ -280,24 +280,24 @@ def plot_episode_ends(
     return ax
 
 
-def plot_swing_apexes(
+def plot_swing_lifts(
     updates: Mapping[str, pd.DataFrame],
     levels_m: Mapping[str, float],
     end_step: int,
     ax: Axes | None = None,
 ) -> Axes:
     """How the reference updates reshaped the swing: per run (``updates``: label →
-    ``data.reference_updates``), the swing apex of the reference in force against the training
-    step up to ``end_step``, kept references (no candidate accepted) marked x; ``levels_m``
-    (label → height) drawn as dotted lines, such as a riser and the leg's reach. Returns the
-    Axes."""
+    ``evaluation.reference_updates``), the commanded swing lift above the stance of the
+    reference in force against the training step up to ``end_step``, kept references (no
+    candidate accepted) marked x; ``levels_m`` (label → height) drawn as dotted lines, such as
+    the risers. Returns the Axes."""
     ax = _axes(ax)
     for i, (label, table) in enumerate(updates.items()):
         steps = [*table["step"], end_step]
-        apexes = [*table["swing_apex_m"], table["swing_apex_m"].iloc[-1]]
-        ax.step(steps, apexes, where="post", color=f"C{i}", label=label)
-        kept = table[~table["accepted"]]
-        ax.plot(kept["step"], kept["swing_apex_m"], "x", color=f"C{i}")
+        lifts = [*table["swing_lift_m"], table["swing_lift_m"].iloc[-1]]
+        ax.step(steps, lifts, where="post", color=f"C{i}", label=label)
+        kept = table[table["kept"]]
+        ax.plot(kept["step"], kept["swing_lift_m"], "x", color=f"C{i}")
     for label, height in levels_m.items():
         ax.axhline(height, color="0.4", lw=0.8, ls=":")
         ax.annotate(
@@ -308,7 +308,7 @@ def plot_swing_apexes(
             va="bottom",
             color="0.3",
         )
-    ax.set(xlabel="training step", ylabel="swing apex above the standing foot [m]")
+    ax.set(xlabel="training step", ylabel="commanded swing lift above the stance [m]")
     legend_outside(ax)
     return ax
 
