@@ -75,11 +75,15 @@ def stored_config(run_id: str, root=None) -> RunConfig:
     return config
 
 
+def final_reference_parameters(config: RunConfig, root=None) -> np.ndarray:
+    """The final reference's v_a (``reference.json``) of a complete run."""
+    folder = _complete_run(config, root)
+    return np.array(read_json(folder.file("reference.json"))["parameters"])
+
+
 def load_reference(config: RunConfig, root=None) -> ReferenceGenerator:
     """The final reference (v_a of ``reference.json``) of a complete run."""
-    folder = _complete_run(config, root)
-    params = np.array(read_json(folder.file("reference.json"))["parameters"])
-    return base_reference(config).with_parameters(params)
+    return base_reference(config).with_parameters(final_reference_parameters(config, root))
 
 
 def reference_updates(config: RunConfig, root=None) -> pd.DataFrame:
@@ -88,20 +92,17 @@ def reference_updates(config: RunConfig, root=None) -> pd.DataFrame:
     candidate accepted; False for φ0), and the swing of the reference then in force
     (``ReferenceGenerator.swing_heights_m``: ``swing_apex_m`` above the standing foot,
     ``swing_lift_m`` above the stance), which shows how the updates reshaped the swing."""
-    folder = _complete_run(config, root)
     initial = base_reference(config)
-    in_force = [(0, 0, False, initial)]
-    for u in folder.references():
-        reference = initial.with_parameters(np.asarray(u["parameters"], dtype=float))
-        in_force.append((int(u["update"]), int(u["step"]), not u["accepted"], reference))
+    phi0 = {"update": 0, "step": 0, "accepted": True, "parameters": initial.parameter_vector}
     rows = []
-    for update, step, kept, reference in in_force:
+    for u in (phi0, *_complete_run(config, root).references()):
+        reference = initial.with_parameters(np.asarray(u["parameters"], dtype=float))
         apex, lift = reference.swing_heights_m()
         rows.append(
             {
-                "update": update,
-                "step": step,
-                "kept": kept,
+                "update": int(u["update"]),
+                "step": int(u["step"]),
+                "kept": not u["accepted"],
                 "swing_apex_m": apex,
                 "swing_lift_m": lift,
             }
@@ -140,8 +141,9 @@ def load_policy(config: RunConfig, root=None):
 
 class ZeroResidual:
     """A stand-in for a run's policy whose residual is always zero: the joints follow the
-    reference alone (Eq. (10) with Δq = 0), which shows what the reference gait does by itself
-    and, beside the policy's rollout, what the policy adds to it."""
+    reference alone (Eq. (10) with Δq = 0), which shows what the reference gait does without its
+    policy (a GA reference was chosen with the policy in the loop: the two are fitted to each
+    other, and their difference is not the policy's share)."""
 
     def predict(self, obs, deterministic: bool = True) -> tuple[np.ndarray, None]:
         return np.zeros(NUM_JOINTS, dtype=np.float32), None
@@ -383,7 +385,7 @@ def walking_trace(
     alone = "-reference_only" if reference_only else ""
     path = folder / f"trace-d{duration_s:g}s-{_pushes_tag(resolved)}{alone}.npz"
     digest = np.array(_policy_digest(config, root))
-    parameters = load_reference(config, root).parameter_vector
+    parameters = final_reference_parameters(config, root)
 
     def recorded() -> dict[str, np.ndarray] | None:
         trace = read_arrays(path) if path.exists() else None
