@@ -15,6 +15,7 @@ from evogait.sim.env import (
 )
 from evogait.sim.rewards import RewardWeights
 from evogait.sim.robot import GO1
+from evogait.sim.terrain import WIDTH_M
 
 
 def test_gym_make_takes_config_fields_as_keywords():
@@ -170,6 +171,20 @@ def test_a_body_carried_over_a_riser_at_standing_height_has_not_fallen(make_quad
     assert _placed(env, riser + 0.25, above + 0.06) == "fall"  # lying on the tread beyond
     assert _placed(env, riser - 0.4, below + 0.06) == "fall"  # lying on the tread before
     assert _placed(env, riser - 0.4, lower + 0.25, roll_rad=3.0) == "tilt"  # on its back
+
+
+def test_a_robot_beyond_the_side_edge_standing_on_the_plane_has_not_fallen(make_quadruped):
+    """Interpretation 63: beyond the terrain's side edge the fall test reads the plane, not the
+    tread that is not there (set-up 3 ended every such episode as a fall)."""
+    env = make_quadruped(terrain="up_downstairs")
+    env.reset(seed=0)
+    x_on_tread = env.terrain.features()[0].x_start_m + 0.1
+    y_beyond = WIDTH_M / 2 + 0.5
+    c = env._client
+    c.resetBasePositionAndOrientation(env._body, [x_on_tread, y_beyond, 0.26], [0, 0, 0, 1])
+    assert env._termination_reason(env._read_state()) is None
+    c.resetBasePositionAndOrientation(env._body, [x_on_tread, y_beyond, 0.06], [0, 0, 0, 1])
+    assert env._termination_reason(env._read_state()) == "fall"
 
 
 class _Kneel(StandingReference):

@@ -178,9 +178,9 @@ def test_a_run_of_another_set_up_is_refused():
         RunConfig(2, "flat", 0, "quick", setup=SETUP_VERSION - 1)
 
 
-def test_set_up_3_ids_are_pinned():
+def test_set_up_4_ids_are_pinned():
     """A run's id is its configuration's: a change that moves it strands the runs in the store."""
-    assert make_run_config(2, "flat", 0, "quick").run_id == "g2-flat-sac-s0-quick-d2412f5a"
+    assert make_run_config(2, "flat", 0, "quick").run_id == "g2-flat-sac-s0-quick-09d8ea8e"
 
 
 def test_h_read_as_a_flight_is_a_named_setting_of_the_run():

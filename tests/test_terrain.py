@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from evogait.sim.env import connect_direct
-from evogait.sim.terrain import CATALOGUE, L0_M, L1_M, L2_M, STEP_RISE_M, get_terrain
+from evogait.sim.terrain import CATALOGUE, L0_M, L1_M, L2_M, STEP_RISE_M, WIDTH_M, get_terrain
 
 
 def test_flat_is_zero_everywhere():
@@ -77,6 +77,22 @@ def test_built_surface_matches_height_function(name):
     measured = np.array([h[3][2] for h in hits])
     np.testing.assert_allclose(measured, t.height_m(xs), atol=2e-3)
     c.disconnect()
+
+
+def test_beyond_the_side_edges_the_height_is_the_planes():
+    """Interpretation 63: the pieces span ``WIDTH_M`` across y; beyond an edge a ray cast down
+    lands on the plane, and ``height_m`` says so."""
+    t = get_terrain("up_downstairs")
+    c = connect_direct()
+    t.build(c)
+    xs = np.linspace(0.6, 8.0, 20) + 0.013
+    for y in (WIDTH_M / 2 - 0.3, WIDTH_M / 2 + 0.3, -WIDTH_M / 2 - 0.3):
+        hits = c.rayTestBatch([[x, y, 10.0] for x in xs], [[x, y, -10.0] for x in xs])
+        measured = np.array([h[3][2] for h in hits])
+        np.testing.assert_allclose(measured, t.height_m(xs, y), atol=2e-3)
+    c.disconnect()
+    assert np.all(t.height_m(xs, WIDTH_M / 2 + 0.3) == 0.0)
+    assert np.any(t.height_m(xs, WIDTH_M / 2 - 0.3) > 0.1)
 
 
 def test_spawn_is_above_terrain(make_quadruped):

@@ -273,10 +273,11 @@ MARKER_DROP_M = 0.05
 """How far below its φ0 height the GA may move a marker."""
 
 
-SETUP_VERSION = 3
+SETUP_VERSION = 4
 """The study's set-up: what this code computes for a configuration. 3: a fall is judged above
 the lowest terrain under the trunk, every fitness episode sums N_EC_step rewards, R_b reads the
-tilt. Runs of earlier set-ups are in ``results/archive/setup-<n>/``."""
+tilt. 4: every terrain is 40 m wide and its height is the plane's beyond its side edges. Runs
+of earlier set-ups are in ``results/archive/setup-<n>/``."""
 
 
 @dataclass(frozen=True)

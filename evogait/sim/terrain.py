@@ -1,9 +1,10 @@
 """The terrains of Fig. 4: a catalogue of named height profiles along x, built from boxes.
 
-Every terrain is a piecewise-linear height profile z(x), constant across y, on top of an infinite
-plane at z = 0. Flat pieces and stair treads become boxes standing on the plane; slopes become
-boxes tilted so that their top face runs along the profile. The robot starts at x = 0, facing +x,
-with 2 m of flat ground behind it, on the first piece of the profile.
+Every terrain is a piecewise-linear height profile z(x), constant across its width of
+``WIDTH_M`` in y, on top of an infinite plane at z = 0. Flat pieces and stair treads become boxes
+standing on the plane; slopes become boxes tilted so that their top face runs along the profile.
+The robot starts at x = 0, facing +x, with 2 m of flat ground behind it, on the first piece of
+the profile.
 
 Combined terrains (Fig. 4b): the robot starts in the middle of a flat l0 = 1 m; then a unit
 ``ascent | descent | flat l2`` is repeated N = 10 times, l2 = 1.65 m. An ascent or a descent
@@ -26,8 +27,9 @@ import numpy as np
 
 LEAD_IN_M = 2.0
 """Flat ground behind the start position, so the robot never steps off the profile backwards."""
-WIDTH_M = 4.0
-"""Extent of every terrain across y (the robot walks along the centre line)."""
+WIDTH_M = 40.0
+"""Extent of every terrain across y, centred on the robot's line: wide enough that a policy which
+turns and walks along a riser's face meets no side edge within an episode (interpretation 63)."""
 FRICTION = 1.0
 """Lateral friction coefficient of every terrain surface."""
 
@@ -76,11 +78,13 @@ class Terrain:
     pieces: tuple[Piece, ...]
 
     def height_m(self, x: np.ndarray | float, y: np.ndarray | float = 0.0) -> np.ndarray:
-        """Height of the terrain surface under (x, y); the plane (0 m) outside the profile."""
+        """Height of the terrain surface under (x, y); the plane (0 m) outside the profile, in x
+        or beyond the terrain's side edges at |y| = ``WIDTH_M`` / 2."""
         x = np.asarray(x, dtype=float)
-        z = np.zeros(np.broadcast(x, np.asarray(y)).shape)
+        on_width = np.abs(np.asarray(y, dtype=float)) <= WIDTH_M / 2
+        z = np.zeros(np.broadcast(x, on_width).shape)
         for p in self.pieces:
-            inside = (x >= p.x_start_m) & (x < p.x_end_m)
+            inside = (x >= p.x_start_m) & (x < p.x_end_m) & on_width
             frac = (x - p.x_start_m) / (p.x_end_m - p.x_start_m)
             z = np.where(inside, p.z_start_m + frac * (p.z_end_m - p.z_start_m), z)
         return z
