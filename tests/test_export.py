@@ -19,9 +19,7 @@ from evogait.store import REPO_ROOT, RunFolder
 from evogait.study.evaluation import actor_state, load_policy, stored_config
 from evogait.study.export import export_controller
 
-COMMITTED = sorted(
-    p.name for p in (REPO_ROOT / "results" / "runs").iterdir() if (p / "summary.json").exists()
-)
+COMMITTED = sorted(p.parent.name for p in (REPO_ROOT / "results" / "runs").glob("*/summary.json"))
 
 
 @pytest.fixture(scope="module")
