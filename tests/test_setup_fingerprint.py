@@ -1,11 +1,14 @@
-"""The set-up's fingerprint: a fixed tiny training (group 2, flat, smoke, seed 0) pinned by a
-hash of everything it produces (episodes, candidates, references, final weights). A code change
-that alters it alters what every run computes: it must raise ``config.SETUP_VERSION``
+"""The set-up's fingerprints: a fixed tiny training (group 2, flat, smoke, seed 0) pinned by a
+hash of everything it produces (episodes, candidates, references, final weights), and the
+terrains' contacts, which the flat training never meets: the robot set down across each of the
+first three risers or slopes of two terrains and walked 6 s by φ0 and small random actions, and
+what the terrain says of its height across its width, beyond the side edges included. A code
+change that alters either alters what runs compute: it must raise ``config.SETUP_VERSION``
 (which enters every run id, so runs of two set-ups never share an id or a table) and pin the new
-fingerprint in ``tests/data/setup_fingerprint.json``.
+fingerprints in ``tests/data/setup_fingerprint.json``.
 
 Floating-point kernels differ between processor families (AVX-512 against AVX2), so the training
-runs in a subprocess on generic kernels, and the fingerprint is pinned per processor kind."""
+runs in a subprocess on generic kernels, and each fingerprint is pinned per processor kind."""
 
 import json
 import os
@@ -40,6 +43,35 @@ for key in sorted(weights):
 print(digest.hexdigest())
 """
 
+_DROP_ON_TERRAINS_AND_HASH = """
+import hashlib, numpy as np
+from dataclasses import replace
+from evogait.learn.config import make_run_config
+from evogait.learn.model import base_reference
+from evogait.sim.env import QuadrupedEnv
+from evogait.sim.terrain import WIDTH_M
+digest = hashlib.sha256()
+for terrain in ("up_downstairs", "upslope_downstairs"):
+    config = make_run_config(2, terrain, 0, "smoke")
+    env = QuadrupedEnv(replace(config.env, episode_steps=400), base_reference(config))
+    xs, ys = np.linspace(-1.0, 6.0, 71), np.linspace(-WIDTH_M, WIDTH_M, 41)
+    digest.update(env.terrain.height_m(xs[:, None], ys[None, :]).tobytes())
+    actions = np.random.default_rng(0).uniform(-0.2, 0.2, (300, 12))
+    for crossing in env.terrain.features()[:3]:
+        env.reset(seed=0)
+        x = crossing.x_start_m - 0.05
+        z = float(max(env.terrain.height_m([x - 0.3, x + 0.3]))) + 0.28
+        env._client.resetBasePositionAndOrientation(env._body, [x, 0.0, z], [0, 0, 0, 1])
+        for action in actions:
+            _, reward, terminated, _, info = env.step(action)
+            digest.update(np.append(info["base_position_m"], reward).tobytes())
+            digest.update(str(info.get("termination_reason")).encode())
+            if terminated:
+                break
+    env.close()
+print(digest.hexdigest())
+"""
+
 
 def processor_kind() -> str:
     """``avx512`` or ``avx2``: the vector width that picks numpy's and MKL's kernels."""
@@ -47,10 +79,11 @@ def processor_kind() -> str:
     return "avx512" if " avx512f" in flags else "avx2"
 
 
-def setup_fingerprint(root: Path) -> str:
+def fingerprint_of(script: str, root: Path) -> str:
+    """The hash that ``script`` prints, run in a subprocess on generic kernels in ``root``."""
     env = {**os.environ, **GENERIC_KERNELS}
     done = subprocess.run(
-        [sys.executable, "-c", _TRAIN_AND_HASH, str(root)],
+        [sys.executable, "-c", script, str(root)],
         env=env,
         capture_output=True,
         text=True,
@@ -59,19 +92,21 @@ def setup_fingerprint(root: Path) -> str:
     return done.stdout.strip().splitlines()[-1]
 
 
-def test_the_set_up_computes_what_its_version_pins(tmp_path):
+@pytest.mark.parametrize(
+    ("what", "script"), [("training", _TRAIN_AND_HASH), ("terrain", _DROP_ON_TERRAINS_AND_HASH)]
+)
+def test_the_set_up_computes_what_its_version_pins(what, script, tmp_path):
     pinned = json.loads(PINNED.read_text())
-    fingerprint = setup_fingerprint(tmp_path)
+    fingerprint = fingerprint_of(script, tmp_path)
     kind = processor_kind()
     assert pinned["setup"] == SETUP_VERSION, (
         f"SETUP_VERSION is {SETUP_VERSION} but {PINNED.name} pins set-up {pinned['setup']}: "
-        f"pin this set-up's fingerprint ({kind}: {fingerprint})"
+        f"pin this set-up's {what} fingerprint ({kind}: {fingerprint})"
     )
-    if kind not in pinned["fingerprints"]:
-        pytest.skip(f"no fingerprint pinned for {kind} processors yet; pin {fingerprint}")
-    assert fingerprint == pinned["fingerprints"][kind], (
-        "the tiny training computes something else than set-up "
-        f"{SETUP_VERSION} did: raise config.SETUP_VERSION and pin {kind}: {fingerprint} "
-        "(or undo the change)"
+    if kind not in pinned[what]:
+        pytest.skip(f"no {what} fingerprint pinned for {kind} processors yet; pin {fingerprint}")
+    assert fingerprint == pinned[what][kind], (
+        f"the {what} fingerprint is not set-up {SETUP_VERSION}'s: raise config.SETUP_VERSION "
+        f"and pin {what}, {kind}: {fingerprint} (or undo the change)"
     )
-    assert setup_fingerprint(tmp_path / "again") == fingerprint  # and it is repeatable
+    assert fingerprint_of(script, tmp_path / "again") == fingerprint  # and it is repeatable
