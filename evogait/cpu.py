@@ -33,15 +33,28 @@ MKL_KERNELS = "not decided (evogait.cpu.bypass_mkl_vendor_check has not run)"
 bypassed)" or "MKL's default: <why>"."""
 
 
-def cpu_vendor() -> str | None:
-    """The processor's vendor id (``GenuineIntel``, ``AuthenticAMD``), None where unknown."""
+def cpuinfo_field(name: str) -> str | None:
+    """The first value of ``name`` in ``/proc/cpuinfo`` (``model name``, ``flags``, …), None
+    where unknown."""
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("vendor_id"):
+            if line.startswith(name):
                 return line.split(":", 1)[1].strip()
     except OSError:
         pass
     return None
+
+
+def cpu_vendor() -> str | None:
+    """The processor's vendor id (``GenuineIntel``, ``AuthenticAMD``), None where unknown."""
+    return cpuinfo_field("vendor_id")
+
+
+def vector_extensions() -> str:
+    """``avx512`` or ``avx2`` (the latter for anything narrower too): the vector width that picks
+    numpy's and MKL's kernels, so results differ in rounding between the two, and a Zen 4 EPYC
+    (``avx512``) trains about twice as fast as a Zen 2 (``avx2``) of the same model name."""
+    return "avx512" if "avx512f" in (cpuinfo_field("flags") or "").split() else "avx2"
 
 
 def _cache_folder() -> Path:

@@ -148,21 +148,24 @@ def provenance(profile: str, seed: int) -> dict[str, Any]:
 
 
 def machine() -> dict[str, Any]:
-    """The computer, with its CPU model (speeds on two models differ by 2x or more)."""
-    model = None
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                model = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
+    """The computer, with its CPU model and vector width (speeds on two models differ by 2x or
+    more, and one model name covers processors of both widths)."""
     return {
         "platform": platform.platform(),
-        "processor": model or platform.processor() or platform.machine(),
+        "processor": cpu.cpuinfo_field("model name") or platform.processor() or platform.machine(),
+        "vector_extensions": cpu.vector_extensions(),
         "cpu_count": os.cpu_count(),
         "mkl_kernels": cpu.MKL_KERNELS,
     }
+
+
+def machine_label(machine: Any) -> str | None:
+    """A recorded machine as a reader names it: ``AMD EPYC (avx512)``; the processor alone for
+    runs recorded before the vector width was; None where nothing usable was recorded."""
+    if not isinstance(machine, dict) or not isinstance(machine.get("processor"), str):
+        return None
+    width = machine.get("vector_extensions")
+    return f"{machine['processor']} ({width})" if isinstance(width, str) else machine["processor"]
 
 
 def code_version() -> dict[str, Any]:

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from evogait import cpu
-from evogait.store import machine
+from evogait.store import machine, machine_label
 
 _REPORT = """
 import json, sys
@@ -76,3 +76,13 @@ def test_an_unwritable_cache_leaves_mkl_its_default(tmp_path):
 def test_the_provenance_records_the_kernels():
     assert machine()["mkl_kernels"] == cpu.MKL_KERNELS
     assert not cpu.MKL_KERNELS.startswith("not decided")  # decided when evogait was imported
+
+
+def test_the_provenance_names_the_processor_and_its_vector_width():
+    """One model name ("AMD EPYC") covers a Zen 2 and a Zen 4, twice as fast: the width tells."""
+    flags = (cpu.cpuinfo_field("flags") or "").split()
+    recorded = machine()
+    assert recorded["vector_extensions"] == ("avx512" if "avx512f" in flags else "avx2")
+    assert machine_label(recorded) == f"{recorded['processor']} ({recorded['vector_extensions']})"
+    assert machine_label({"processor": "AMD EPYC", "cpu_count": 2}) == "AMD EPYC"  # older runs
+    assert machine_label(None) is None and machine_label({"processor": 3}) is None

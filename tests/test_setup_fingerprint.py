@@ -18,6 +18,7 @@ from pathlib import Path
 
 import pytest
 
+from evogait.cpu import vector_extensions
 from evogait.learn.config import SETUP_VERSION
 
 PINNED = Path(__file__).parent / "data" / "setup_fingerprint.json"
@@ -73,12 +74,6 @@ print(digest.hexdigest())
 """
 
 
-def processor_kind() -> str:
-    """``avx512`` or ``avx2``: the vector width that picks numpy's and MKL's kernels."""
-    flags = Path("/proc/cpuinfo").read_text() if Path("/proc/cpuinfo").exists() else ""
-    return "avx512" if " avx512f" in flags else "avx2"
-
-
 def fingerprint_of(script: str, root: Path) -> str:
     """The hash that ``script`` prints, run in a subprocess on generic kernels in ``root``."""
     env = {**os.environ, **GENERIC_KERNELS}
@@ -98,7 +93,7 @@ def fingerprint_of(script: str, root: Path) -> str:
 def test_the_set_up_computes_what_its_version_pins(what, script, tmp_path):
     pinned = json.loads(PINNED.read_text())
     fingerprint = fingerprint_of(script, tmp_path)
-    kind = processor_kind()
+    kind = vector_extensions()
     assert pinned["setup"] == SETUP_VERSION, (
         f"SETUP_VERSION is {SETUP_VERSION} but {PINNED.name} pins set-up {pinned['setup']}: "
         f"pin this set-up's {what} fingerprint ({kind}: {fingerprint})"

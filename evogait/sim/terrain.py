@@ -24,6 +24,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 LEAD_IN_M = 2.0
 """Flat ground behind the start position, so the robot never steps off the profile backwards."""
@@ -77,7 +78,7 @@ class Terrain:
     name: str
     pieces: tuple[Piece, ...]
 
-    def height_m(self, x: np.ndarray | float, y: np.ndarray | float = 0.0) -> np.ndarray:
+    def height_m(self, x: npt.ArrayLike, y: npt.ArrayLike = 0.0) -> np.ndarray:
         """Height of the terrain surface under (x, y); the plane (0 m) outside the profile, in x
         or beyond the terrain's side edges at |y| = ``WIDTH_M`` / 2."""
         x = np.asarray(x, dtype=float)

@@ -28,7 +28,7 @@ from evogait.learn.config import PROFILES, RunConfig, make_run_config
 from evogait.sim.measures import FEATURE_COUNTS
 from evogait.sim.rewards import RewardWeights
 from evogait.sim.terrain import DEFAULT_H_READING
-from evogait.store import RunFolder, read_json, results_root
+from evogait.store import RunFolder, machine_label, read_json, results_root
 from evogait.study.experiments import study_grid
 from evogait.study.stats import mean_interval
 
@@ -377,7 +377,7 @@ def runs_table(profile: str, seeds: Iterable[int], root=None) -> pd.DataFrame:
         provenance = RunFolder(root, config.run_id).provenance()
         sessions = provenance.get("sessions") or [provenance]
         commits = dict.fromkeys(str(s.get("commit") or "?")[:7] for s in sessions)
-        machines = dict.fromkeys(str((s.get("machine") or {}).get("processor")) for s in sessions)
+        machines = dict.fromkeys(str(machine_label(s.get("machine"))) for s in sessions)
         values = (
             config.run_id,
             config.group,

@@ -392,7 +392,8 @@ def walking_trace(
         valid = (
             trace is not None
             and str(trace.get("policy_sha256")) == str(digest)
-            and np.array_equal(trace.get("reference_parameters"), parameters)
+            and "reference_parameters" in trace
+            and np.array_equal(trace["reference_parameters"], parameters)
         )
         return trace if valid else None
 

@@ -12,7 +12,7 @@ import pandas as pd
 from evogait import paper
 from evogait.learn.config import make_run_config
 from evogait.learn.training import train
-from evogait.store import read_json, results_root, write_json
+from evogait.store import machine_label, read_json, results_root, write_json
 from evogait.study.data import parallel_table_path
 from evogait.study.stats import amdahl_speed_up, measured_serial_fraction
 
@@ -57,7 +57,7 @@ def measure_parallel(
             continue
         folder = train(config, store, progress)
         summary = folder.summary()
-        run_cpus = {s["machine"]["processor"] for s in folder.provenance()["sessions"]}
+        run_cpus = {str(machine_label(s["machine"])) for s in folder.provenance()["sessions"]}
         cpus |= run_cpus
         rows.append(
             {

@@ -17,7 +17,7 @@ import mistune
 import pandas as pd
 
 from evogait.learn.config import PROFILES, RunIdParts, parse_run_id
-from evogait.store import CorruptRunError, RunFolder
+from evogait.store import CorruptRunError, RunFolder, machine_label
 
 NOTHING_YET = "nothing yet"
 
@@ -134,13 +134,12 @@ def complete_runs(store: Path, profile: str | None) -> list[StoreRun]:
             provenance = {}
         if not isinstance(provenance, dict):
             provenance = {}
-        machine = provenance.get("machine")
         runs.append(
             StoreRun(
                 path.name,
                 parts,
                 _string(provenance.get("commit")),
-                _string(machine.get("processor")) if isinstance(machine, dict) else None,
+                machine_label(provenance.get("machine")),
                 _number(provenance.get("wall_time_s")),
             )
         )
@@ -227,9 +226,15 @@ def frame_table(frame: pd.DataFrame, **kwargs) -> str:
 _MARKDOWN = mistune.create_markdown(escape=True, plugins=["table"])
 
 
+def _html_of_markdown(source: str) -> str:
+    """mistune's HTML renderer's output (its type also admits the AST renderer's)."""
+    rendered = _MARKDOWN(source)
+    return rendered if isinstance(rendered, str) else ""
+
+
 def markdown(source: str) -> str:
     """Markdown as HTML (raw HTML in it escaped); pipe tables become tables."""
-    return _MARKDOWN(source) or nothing("empty")
+    return _html_of_markdown(source) or nothing("empty")
 
 
 _BLOCK_MARKER = re.compile(r"^(\s*)([-+*#>]|\d+[.)])")
@@ -238,7 +243,7 @@ _BLOCK_MARKER = re.compile(r"^(\s*)([-+*#>]|\d+[.)])")
 def markdown_inline(source: str) -> str:
     """One line of Markdown (a table cell) as HTML without its paragraph: a leading list,
     heading or quote marker stays text."""
-    rendered = _MARKDOWN(_BLOCK_MARKER.sub(r"\1\\\2", source)).strip()
+    rendered = _html_of_markdown(_BLOCK_MARKER.sub(r"\1\\\2", source)).strip()
     if rendered.startswith("<p>") and rendered.endswith("</p>"):
         rendered = rendered[3:-4]
     return rendered
