@@ -1,12 +1,15 @@
 """Algorithm 3 under the smoke profile: groups, schedule, locking, buffer, determinism, resume."""
 
+import io
 import json
 import os
 import signal
 import socket
 import subprocess
 import sys
+import tarfile
 import time
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -16,7 +19,7 @@ import torch
 from evogait.learn.config import GROUPS, PROFILES, make_run_config
 from evogait.learn.trainer import Trainer, UpdatePlan
 from evogait.learn.training import train
-from evogait.store import CorruptRunError, RunFolder, RunLockedError, list_runs
+from evogait.store import REPO_ROOT, CorruptRunError, RunFolder, RunLockedError, list_runs
 
 
 @pytest.mark.parametrize("group", sorted(GROUPS))
@@ -79,7 +82,38 @@ def test_same_seed_gives_identical_metrics(tmp_path):
     assert a.candidates().equals(b.candidates())
 
 
-def test_a_killed_run_resumes_and_matches_an_uninterrupted_one(tmp_path):
+SETUP_FIRST_COMMIT = "e5c7ecace6d6d9e4da23910daeaae6e8c614065b"
+"""The first commit of set-up 4: a run killed under its code must resume under any later commit
+of the set-up (the campaign's runs span sessions and commits). Pin the next set-up's first commit
+when ``config.SETUP_VERSION`` is raised."""
+
+
+def _package_of(commit: str, into: Path) -> Path:
+    """``evogait/`` as it was at ``commit``, extracted into ``into`` (put it on PYTHONPATH)."""
+    archive = subprocess.run(
+        ["git", "archive", commit, "evogait"], cwd=REPO_ROOT, capture_output=True, check=True
+    ).stdout
+    with tarfile.open(fileobj=io.BytesIO(archive)) as tar:
+        tar.extractall(into, filter="data")
+    return into
+
+
+def _has_commit(commit: str) -> bool:
+    found = subprocess.run(
+        ["git", "cat-file", "-e", f"{commit}^{{commit}}"], cwd=REPO_ROOT, capture_output=True
+    )
+    return found.returncode == 0
+
+
+@pytest.mark.parametrize("killed_under", ["this commit", "the set-up's first commit"])
+def test_a_killed_run_resumes_and_matches_an_uninterrupted_one(tmp_path, killed_under):
+    """A run killed after a checkpoint, by this code or by the set-up's first commit, resumes
+    under this code to what one uninterrupted run computes."""
+    env = dict(os.environ)
+    if killed_under != "this commit":
+        if not _has_commit(SETUP_FIRST_COMMIT):
+            pytest.skip(f"{SETUP_FIRST_COMMIT[:7]} is not in this clone's history (shallow?)")
+        env["PYTHONPATH"] = str(_package_of(SETUP_FIRST_COMMIT, tmp_path / "code"))
     config = make_run_config(2, "flat", 1, "smoke")
     reference = train(config, root=tmp_path / "whole", progress=False)
     root = tmp_path / "killed"
@@ -89,7 +123,11 @@ def test_a_killed_run_resumes_and_matches_an_uninterrupted_one(tmp_path):
         f"train(make_run_config(2, 'flat', 1, 'smoke'), root={str(root)!r}, progress=False)"
     )
     proc = subprocess.Popen(
-        [sys.executable, "-c", script], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+        [sys.executable, "-c", script],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        env=env,
+        cwd=tmp_path,
     )
     folder = RunFolder(root, config.run_id)
     while folder.latest_checkpoint() is None and proc.poll() is None:  # pytest-timeout guards
@@ -103,8 +141,14 @@ def test_a_killed_run_resumes_and_matches_an_uninterrupted_one(tmp_path):
     assert resumed.episodes().equals(reference.episodes())
     assert resumed.candidates().equals(reference.candidates())
     assert resumed.summary()["replay_buffer_size"] == reference.summary()["replay_buffer_size"]
+    weights = [
+        torch.load(f.file(RunFolder.POLICY), weights_only=True) for f in (resumed, reference)
+    ]
+    assert all(torch.equal(weights[0][k], weights[1][k]) for k in weights[1])
     sessions = resumed.provenance()["sessions"]
     assert [s["from_step"] for s in sessions] == [0, killed_at]
+    # the extracted package is no git checkout: its session names no commit, this one's does
+    assert (sessions[0]["commit"] == sessions[1]["commit"]) == (killed_under == "this commit")
     assert {s["learner"] for s in sessions} == {"sac"}
 
 
