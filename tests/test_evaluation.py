@@ -337,11 +337,13 @@ def test_walking_records_are_kept_in_the_store_and_reused(smoke_store, monkeypat
     assert set(again) == set(trace)
     np.testing.assert_array_equal(again["power_w"], trace["power_w"])
     assert str(again["termination_reason"]) == str(trace["termination_reason"])
-    stale = {**json.loads(path.read_text()), "policy_sha256": "another policy"}
-    path.write_text(json.dumps(stale))
-    assert evaluation.walking_record(config, root, settings, compute=False) is None
-    with pytest.raises(AssertionError, match="simulated again"):
-        evaluation.walking_record(config, root, settings)
+    made = json.loads(path.read_text())
+    assert made["terrain_sha256"] == config.env.terrain_profile().digest()
+    for stale in ({"policy_sha256": "another policy"}, {"terrain_sha256": "another geometry"}):
+        path.write_text(json.dumps({**made, **stale}))
+        assert evaluation.walking_record(config, root, settings, compute=False) is None
+        with pytest.raises(AssertionError, match="simulated again"):
+            evaluation.walking_record(config, root, settings)
     with pytest.raises(ValueError, match="at least 1 episode"):
         evaluation.WalkingTestSettings(episodes=0)
 

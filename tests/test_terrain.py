@@ -6,7 +6,17 @@ import numpy as np
 import pytest
 
 from evogait.sim.env import connect_direct
-from evogait.sim.terrain import CATALOGUE, L0_M, L1_M, L2_M, STEP_RISE_M, WIDTH_M, get_terrain
+from evogait.sim.terrain import (
+    CATALOGUE,
+    L0_M,
+    L1_M,
+    L2_M,
+    LANDING_M,
+    STAIRS_COUNT,
+    STEP_RISE_M,
+    WIDTH_M,
+    get_terrain,
+)
 
 
 def test_flat_is_zero_everywhere():
@@ -77,6 +87,19 @@ def test_built_surface_matches_height_function(name):
     measured = np.array([h[3][2] for h in hits])
     np.testing.assert_allclose(measured, t.height_m(xs), atol=2e-3)
     c.disconnect()
+
+
+def test_the_rising_stairs_end_on_a_landing_not_a_drop():
+    """Beyond the last of the ``STAIRS_COUNT`` risers the top tread runs on for ``LANDING_M``:
+    a policy that climbs them all walks on (the robustness map's stairs)."""
+    for riser in (0.05, 0.15):
+        t = get_terrain("stairs_up", riser_m=riser)
+        steps = t.features()
+        assert [f.kind for f in steps] == ["step_up"] * STAIRS_COUNT
+        top = STAIRS_COUNT * riser
+        beyond = np.linspace(steps[-1].x_start_m + 0.01, steps[-1].x_start_m + LANDING_M, 50)
+        np.testing.assert_allclose(t.height_m(beyond), top)
+    assert get_terrain("stairs_up").digest() != get_terrain("stairs_up", riser_m=0.05).digest()
 
 
 def test_beyond_the_side_edges_the_height_is_the_planes():

@@ -155,7 +155,7 @@ class EnvConfig:
                 f"observation_dim must be one of {OBSERVATION_DIMS}, got {self.observation_dim}"
             )
         get_robot(self.robot)
-        get_terrain(self.terrain, self.h_reading, self.variation.riser_m)
+        self.terrain_profile()
         for name in ("control_period_s", "substeps", "episode_steps", "action_scale_rad"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
@@ -176,6 +176,11 @@ class EnvConfig:
         if self.variation == Variation():
             del data["variation"]
         return data
+
+    def terrain_profile(self) -> Terrain:
+        """The terrain walked on: ``terrain`` built under ``h_reading``, with the variation's
+        risers where it sets them."""
+        return get_terrain(self.terrain, self.h_reading, self.variation.riser_m)
 
     def varied(self, **changes: Any) -> EnvConfig:
         """This configuration with ``changes`` applied, each a field of ``EnvConfig`` or of its
@@ -272,9 +277,7 @@ class QuadrupedEnv(gym.Env):
         self.render_mode = render_mode
         self.robot: RobotSpec = get_robot(self.config.robot)
         variation = self.config.variation
-        self.terrain: Terrain = get_terrain(
-            self.config.terrain, self.config.h_reading, variation.riser_m
-        )
+        self.terrain: Terrain = self.config.terrain_profile()
         self.reference: ReferenceGait = reference or StandingReference(self.robot)
         self._urdf = str(self.robot.urdf_path())
         self._client = connect_direct()

@@ -18,6 +18,8 @@ and ``flight`` (an ascent rises h over l1: two risers of h / 2 = 0.075 m, a slop
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
 import re
 from collections.abc import Callable
@@ -46,6 +48,9 @@ STAIRS_COUNT = 10
 """Number of steps of the basic stairs terrains."""
 SLOPE_LENGTH_M = 30.0
 """Horizontal length of the basic slope terrains (more than any episode walks)."""
+LANDING_M = 30.0
+"""Flat top of the basic rising stairs (more than any episode walks): a robot that climbs all
+``STAIRS_COUNT`` steps walks on, instead of dropping off their top to the plane."""
 
 
 @dataclass(frozen=True)
@@ -104,6 +109,12 @@ class Terrain:
                 found.append(Feature(kind, piece.x_start_m, piece.x_end_m))
         found.sort(key=lambda f: f.x_start_m)
         return tuple(found)
+
+    def digest(self) -> str:
+        """SHA-256 of the terrain's geometry (its pieces and width): a walking record made on
+        another geometry of the same name is stale."""
+        pieces = [(p.x_start_m, p.x_end_m, p.z_start_m, p.z_end_m) for p in self.pieces]
+        return hashlib.sha256(json.dumps([self.name, WIDTH_M, pieces]).encode()).hexdigest()
 
     def build(self, client) -> list[int]:
         """Create the terrain's static bodies in a PyBullet client; returns their ids."""
@@ -233,7 +244,7 @@ def _slope(angle_deg: float) -> Terrain:
 def _stairs(direction: str, riser_m: float) -> Terrain:
     total = STAIRS_COUNT * riser_m
     if direction == "up":
-        b = _ProfileBuilder().flat(LEAD_IN_M + 1.0).stairs(STAIRS_COUNT, riser_m)
+        b = _ProfileBuilder().flat(LEAD_IN_M + 1.0).stairs(STAIRS_COUNT, riser_m).flat(LANDING_M)
     else:
         b = _ProfileBuilder(total).flat(LEAD_IN_M + 1.0).stairs(STAIRS_COUNT, -riser_m)
     return Terrain(f"stairs_{direction}", tuple(b.pieces))

@@ -33,7 +33,6 @@ from evogait.sim.measures import (
     wsm_trace_m,
 )
 from evogait.sim.robot import NUM_JOINTS
-from evogait.sim.terrain import get_terrain
 from evogait.store import (
     CorruptRunError,
     RunFolder,
@@ -232,11 +231,8 @@ def walking_test(
     noise, a ``Variation``) for a test outside the training conditions."""
     model, reference = load_policy(config, root)
     steps = round(duration_s / config.env.control_period_s)
-    env_config = replace(config.env, initial_joint_noise_rad=EVALUATION_JOINT_NOISE_RAD)
-    if pushes is not None:
-        env_config = replace(env_config, pushes=bool(pushes))
-    env_config = env_config.varied(**(conditions or {}))
-    terrain = get_terrain(env_config.terrain, env_config.h_reading, env_config.variation.riser_m)
+    env_config = _test_env_config(config, pushes, conditions)
+    terrain = env_config.terrain_profile()
     measures = [
         walking_measures(rollout(model, reference, env_config, steps, seed=seed), terrain)
         for seed in range(first_seed, first_seed + episodes)
@@ -277,6 +273,17 @@ def walking_test(
 def _pushes_tag(pushes: bool) -> str:
     """The part of a walking record's file name that says whether the test had pushes."""
     return f"pushes_{'on' if pushes else 'off'}"
+
+
+def _test_env_config(
+    config: RunConfig, pushes: bool | None, conditions: Mapping[str, Any] | None
+) -> EnvConfig:
+    """The environment of a walking test of ``config``: its own, from perturbed standing poses,
+    with ``pushes`` (None: the run's setting) and ``conditions`` (``EnvConfig.varied``)."""
+    env_config = replace(config.env, initial_joint_noise_rad=EVALUATION_JOINT_NOISE_RAD)
+    if pushes is not None:
+        env_config = replace(env_config, pushes=bool(pushes))
+    return env_config.varied(**(conditions or {}))
 
 
 @dataclass(frozen=True)
@@ -340,16 +347,23 @@ def walking_record(
 ) -> dict[str, Any] | None:
     """The walking test of a complete run under ``settings``, from its record in the store, or
     run and recorded (atomically) when missing or made with another policy; with
-    ``compute=False`` None instead of running it (and for a run that is not complete)."""
+    ``compute=False`` None instead of running it (and for a run that is not complete). A record
+    is stale when made with another policy or on another geometry of the test's terrain."""
     folder = walking_folder(config, root)
     path = folder / f"{settings.name(config)}.json"
     if not compute and not RunFolder(root, config.run_id).complete:
         return None
     digest = _policy_digest(config, root)
+    test_env = _test_env_config(config, settings.pushes, dict(settings.conditions))
+    made_on = test_env.terrain_profile().digest()
 
     def recorded() -> dict[str, Any] | None:
         record = read_json(path) if path.exists() else None
-        valid = isinstance(record, dict) and record.get("policy_sha256") == digest
+        valid = (
+            isinstance(record, dict)
+            and record.get("policy_sha256") == digest
+            and record.get("terrain_sha256") == made_on
+        )
         return record if valid else None
 
     def make() -> dict[str, Any]:
@@ -363,6 +377,7 @@ def walking_record(
             settings.first_seed,
         )
         record["policy_sha256"] = digest
+        record["terrain_sha256"] = made_on
         write_json(path, _jsonable(record))
         return record
 
@@ -444,9 +459,7 @@ def evaluate_run(
     trace = rollout(model, reference, env_config, steps, seed=seed)
     trace["wsm_m"] = wsm_trace_m(trace)
     base = trace["base_position_m"]
-    trace["terrain_height_m"] = get_terrain(env_config.terrain, env_config.h_reading).height_m(
-        base[:, 0], base[:, 1]
-    )
+    trace["terrain_height_m"] = env_config.terrain_profile().height_m(base[:, 0], base[:, 1])
     trace["foot_positions_hip_m"] = foot_positions_in_hip_frames(trace, env_config.robot)
     trace["reference_parameters"] = reference.parameter_vector
     return trace
