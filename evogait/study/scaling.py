@@ -13,12 +13,16 @@ from evogait import paper
 from evogait.learn.config import make_run_config
 from evogait.learn.training import train
 from evogait.store import machine_label, read_json, results_root, write_json
-from evogait.study.data import parallel_table_path
+from evogait.study.data import final_reward, parallel_table_path
 from evogait.study.stats import amdahl_speed_up, measured_serial_fraction
 
-MEASURED_AGENTS = (1, 2, 4)
-"""§4.7's measurement on a 2-core machine: one process, one agent per core, and 4 agents
-time-sliced (those the profile's steps can be shared by)."""
+
+def measured_agent_counts(cores: int | None = None) -> tuple[int, ...]:
+    """§4.7's agent counts on a machine of ``cores`` (default: this one's): one process, then
+    2, 4, 8 … agents up to one per core. More agents than cores would be time-sliced, which
+    measures the sharing of a core rather than the scaling §4.7 is about."""
+    cores = cores or os.cpu_count() or 1
+    return (1, *(2**k for k in range(1, cores.bit_length())))
 
 
 def parallel_store(profile: str, root=None) -> Path:
@@ -31,23 +35,24 @@ def measure_parallel(
     profile: str,
     terrain: str = "flat",
     seed: int = 0,
-    agents: tuple[int, ...] = MEASURED_AGENTS,
+    agents: tuple[int, ...] | None = None,
     root=None,
     progress: bool = True,
 ) -> pd.DataFrame:
     """§4.7 on this machine: group 2 on ``terrain`` trained to the profile's steps by one process
-    and by each count of ``agents``, one after another, into ``parallel_store`` (a run already
-    complete there is read, not retrained). Per count: wall time, steps/s, speed-up, final
-    reward, the time in reference updates and its speed-up (the agents share their fitness
-    episodes), the efficiency of the training outside them (its single-process time over N
-    times its time with N agents) and the CPU. The serial fraction is the one that the speed-up
-    of the most agents run side by side implies (``measured_serial_fraction``); Amdahl's law
-    from it gives each count's speed-up and the paper's 10 agents' (a projection).
+    and by each count of ``agents`` (default ``measured_agent_counts()``), one after another, into
+    ``parallel_store`` (a run already complete there is read, not retrained). Per count: wall time,
+    steps/s, speed-up, final reward, the time in reference updates and its speed-up (the agents
+    share their fitness episodes), the efficiency of the training outside them (its single-process
+    time over N times its time with N agents) and the CPU. The serial fraction is the one that the
+    speed-up of the most agents run side by side implies (``measured_serial_fraction``); Amdahl's
+    law from it gives each count's speed-up and the paper's 10 agents' (a projection).
 
     Records the claims' input, ``tables/parallel_<profile>.json``: the most agents that this
     machine's cores run side by side against one process."""
     store = parallel_store(profile, root)
     rows = []
+    agents = agents or measured_agent_counts()
     cpus: set[str] = set()
     for n in agents:
         try:
@@ -64,7 +69,7 @@ def measure_parallel(
                 "agents": n,
                 "wall_time_s": summary["wall_time_s"],
                 "steps_per_s": summary["training_steps"] / summary["wall_time_s"],
-                "final_reward": summary["mean_return_last_10"],
+                "final_reward": final_reward(config, store),
                 "reference_update_s": summary.get("reference_update_s"),
                 "cpu": ", ".join(sorted(run_cpus)),
                 "run_id": config.run_id,

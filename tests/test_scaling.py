@@ -1,0 +1,28 @@
+"""§4.7's measurement plan and its law (``study.scaling``, ``study.stats``), without training."""
+
+import pytest
+
+from evogait.study.scaling import measured_agent_counts
+from evogait.study.stats import amdahl_speed_up, measured_serial_fraction
+
+
+@pytest.mark.parametrize(
+    ("cores", "counts"),
+    [
+        (1, (1,)),
+        (2, (1, 2)),
+        (3, (1, 2)),
+        (4, (1, 2, 4)),
+        (10, (1, 2, 4, 8)),
+        (16, (1, 2, 4, 8, 16)),
+    ],
+)
+def test_agent_counts_stop_at_one_agent_per_core(cores, counts):
+    assert measured_agent_counts(cores) == counts
+
+
+def test_the_serial_fraction_of_a_measured_speed_up_gives_it_back_by_amdahls_law():
+    serial = measured_serial_fraction(1.59, 2)
+    assert 0 < serial < 1
+    assert amdahl_speed_up(serial, 2) == pytest.approx(1.59)
+    assert amdahl_speed_up(serial, 10) < 1 / serial
