@@ -149,14 +149,26 @@ def provenance(profile: str, seed: int) -> dict[str, Any]:
 
 def machine() -> dict[str, Any]:
     """The computer, with its CPU model and vector width (speeds on two models differ by 2x or
-    more, and one model name covers processors of both widths)."""
+    more, and one model name covers processors of both widths), and the boot it runs in: one
+    virtual machine of one CPU model ran the same fitness episodes 3.3x slower in one session
+    than in another, so only times taken within one boot compare."""
     return {
         "platform": platform.platform(),
         "processor": cpu.cpuinfo_field("model name") or platform.processor() or platform.machine(),
         "vector_extensions": cpu.vector_extensions(),
         "cpu_count": os.cpu_count(),
         "mkl_kernels": cpu.MKL_KERNELS,
+        "boot_id": boot_id(),
     }
+
+
+def boot_id() -> str | None:
+    """The kernel's identifier of this boot (Linux), new at every start of the machine; None
+    where the system has none."""
+    try:
+        return Path("/proc/sys/kernel/random/boot_id").read_text().strip() or None
+    except OSError:
+        return None
 
 
 def machine_label(machine: Any) -> str | None:

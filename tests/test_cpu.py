@@ -6,6 +6,7 @@ import json
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -86,3 +87,10 @@ def test_the_provenance_names_the_processor_and_its_vector_width():
     assert machine_label(recorded) == f"{recorded['processor']} ({recorded['vector_extensions']})"
     assert machine_label({"processor": "AMD EPYC", "cpu_count": 2}) == "AMD EPYC"  # older runs
     assert machine_label(None) is None and machine_label({"processor": 3}) is None
+
+
+def test_the_provenance_names_the_boot_it_ran_in():
+    """Times compare within one boot only (``study.scaling.one_boot``)."""
+    boot_file = Path("/proc/sys/kernel/random/boot_id")
+    expected = boot_file.read_text().strip() if boot_file.exists() else None
+    assert machine()["boot_id"] == expected

@@ -2,7 +2,7 @@
 
 import pytest
 
-from evogait.study.scaling import measured_agent_counts
+from evogait.study.scaling import measured_agent_counts, one_boot
 from evogait.study.stats import amdahl_speed_up, measured_serial_fraction
 
 
@@ -26,3 +26,22 @@ def test_the_serial_fraction_of_a_measured_speed_up_gives_it_back_by_amdahls_law
     assert 0 < serial < 1
     assert amdahl_speed_up(serial, 2) == pytest.approx(1.59)
     assert amdahl_speed_up(serial, 10) < 1 / serial
+
+
+def session(boot):
+    return {"machine": {"processor": "AMD EPYC", "boot_id": boot}}
+
+
+@pytest.mark.parametrize(
+    ("sessions", "verdict"),
+    [
+        ([session("a"), session("a"), session("a")], True),  # one boot, a run resumed in it
+        ([session("a"), session("b")], False),  # a run resumed, or its partner trained, later
+        ([session("a"), {"machine": {"processor": "AMD EPYC"}}], None),  # recorded before boots
+        ([], None),
+    ],
+)
+def test_a_measurement_is_one_boots_only_when_every_session_recorded_the_same_boot(
+    sessions, verdict
+):
+    assert one_boot(sessions) is verdict

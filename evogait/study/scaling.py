@@ -25,6 +25,16 @@ def measured_agent_counts(cores: int | None = None) -> tuple[int, ...]:
     return (1, *(2**k for k in range(1, cores.bit_length())))
 
 
+def one_boot(sessions: list[dict[str, Any]]) -> bool | None:
+    """Whether the training sessions of a measurement's runs all ran within one boot of one
+    machine, the only condition under which their wall times compare (``store.machine``): None
+    where a session recorded no boot (runs trained before boots were recorded)."""
+    boots = [s.get("machine", {}).get("boot_id") for s in sessions]
+    if not boots or None in boots:
+        return None
+    return len(set(boots)) == 1
+
+
 def parallel_store(profile: str, root=None) -> Path:
     """The store of §4.7's measurement: its own, so that its single-process run is trained beside
     the parallel ones (the grid's run of the same id was timed beside other runs)."""
@@ -49,11 +59,14 @@ def measure_parallel(
     law from it gives each count's speed-up and the paper's 10 agents' (a projection).
 
     Records the claims' input, ``tables/parallel_<profile>.json``: the most agents that this
-    machine's cores run side by side against one process."""
+    machine's cores run side by side against one process, and whether all the runs trained on one
+    CPU model (``same_cpu``) and within one boot (``one_boot``): a run resumed in a later session,
+    or the terrain's runs trained in two, are timed on machines whose speeds need not agree."""
     store = parallel_store(profile, root)
     rows = []
     agents = agents or measured_agent_counts()
     cpus: set[str] = set()
+    sessions: list[dict[str, Any]] = []
     for n in agents:
         try:
             config = make_run_config(2, terrain, seed, profile, agents=n)
@@ -62,8 +75,10 @@ def measure_parallel(
             continue
         folder = train(config, store, progress)
         summary = folder.summary()
-        run_cpus = {str(machine_label(s["machine"])) for s in folder.provenance()["sessions"]}
+        run_sessions = folder.provenance()["sessions"]
+        run_cpus = {str(machine_label(s["machine"])) for s in run_sessions}
         cpus |= run_cpus
+        sessions += run_sessions
         rows.append(
             {
                 "agents": n,
@@ -85,6 +100,7 @@ def measure_parallel(
         "single_s": float(single["wall_time_s"]),
         "seeds": 1,
         "same_cpu": len(cpus) == 1,
+        "one_boot": one_boot(sessions),
         "cores": os.cpu_count(),
     }
     side_by_side = [n for n in table.index if 1 < n <= (os.cpu_count() or 1)]
