@@ -35,6 +35,8 @@ import pandas as pd
 from evogait import cpu
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
+REPO_RESULTS = "results"
+"""The default results store, relative to the repository's root."""
 RESULTS_ENV_VAR = "EVOGAIT_RESULTS"
 T = TypeVar("T")
 
@@ -56,7 +58,7 @@ def results_root(root: str | Path | None = None) -> Path:
     """The store's root: ``root``, else ``$EVOGAIT_RESULTS``, else ``results/`` in the repo."""
     if root is not None:
         return Path(root)
-    return Path(os.environ.get(RESULTS_ENV_VAR, REPO_ROOT / "results"))
+    return Path(os.environ.get(RESULTS_ENV_VAR, REPO_ROOT / REPO_RESULTS))
 
 
 def made_once(folder: Path, recorded: Callable[[], T | None], make: Callable[[], T]) -> T:
@@ -180,18 +182,29 @@ def machine_label(machine: Any) -> str | None:
     return f"{machine['processor']} ({width})" if isinstance(width, str) else machine["processor"]
 
 
-def code_version() -> dict[str, Any]:
-    """The commit of the checkout and whether tracked files differ from it."""
+def code_version(repo: Path = REPO_ROOT) -> dict[str, Any]:
+    """The commit of the checkout and whether tracked files other than the results store's
+    differ from it: a notebook that writes its output into ``results/`` while it trains (§4.7's)
+    has not changed the code that trains. Both None outside a git checkout."""
+    changed = _git(
+        "status",
+        "--porcelain",
+        "--untracked-files=no",
+        "--",
+        ".",
+        f":(exclude){REPO_RESULTS}",
+        repo=repo,
+    )
     return {
-        "commit": _git("rev-parse", "HEAD"),
-        "uncommitted_changes": bool(_git("status", "--porcelain", "--untracked-files=no")),
+        "commit": _git("rev-parse", "HEAD", repo=repo),
+        "uncommitted_changes": None if changed is None else bool(changed),
     }
 
 
-def _git(*args: str) -> str | None:
+def _git(*args: str, repo: Path = REPO_ROOT) -> str | None:
     try:
         out = subprocess.run(
-            ["git", *args], cwd=REPO_ROOT, capture_output=True, text=True, check=True, timeout=10
+            ["git", *args], cwd=repo, capture_output=True, text=True, check=True, timeout=10
         )
     except (OSError, subprocess.SubprocessError):
         return None

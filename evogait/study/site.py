@@ -311,7 +311,7 @@ class Build:
     """What the foot of every page states of the build."""
 
     commit: str | None
-    uncommitted_changes: bool
+    uncommitted_changes: bool | None
     built: str  # "YYYY-MM-DD HH:MM UTC"
     which: str  # "profile quick" or "every profile"
 
