@@ -22,8 +22,8 @@ STORE = os.environ.get("EVOGAIT_SMOKE_STORE")
 pytestmark = pytest.mark.skipif(not STORE, reason="needs EVOGAIT_SMOKE_STORE (make test sets it)")
 
 
-def _table(name: str) -> pd.DataFrame:
-    return pd.read_csv(Path(STORE) / "tables" / f"{name}.csv")
+def _table(name: str, **read) -> pd.DataFrame:
+    return pd.read_csv(Path(STORE) / "tables" / f"{name}.csv", **read)
 
 
 def test_the_walking_tables_have_every_condition():
@@ -73,7 +73,7 @@ def test_every_terrain_video_of_groups_1_and_2_is_in_the_store():
 
 
 def test_the_runs_table_lists_every_run_of_the_grid():
-    runs = _table("runs_smoke")
+    runs = _table("runs_smoke", dtype={"trained_at": str})  # a commit may be all digits
     assert list(runs["run_id"]) == [c.run_id for c in study_grid("smoke", (0,))]
     assert runs["trained_at"].str.fullmatch(r"[0-9a-f]{7}(, [0-9a-f]{7})*").all()
 
