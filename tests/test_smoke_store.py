@@ -17,13 +17,14 @@ from evogait.learn.config import make_run_config
 from evogait.paper import FIG5_TERRAINS
 from evogait.study import evaluation
 from evogait.study.experiments import study_grid
+from evogait.study.site import read_csv
 
 STORE = os.environ.get("EVOGAIT_SMOKE_STORE")
 pytestmark = pytest.mark.skipif(not STORE, reason="needs EVOGAIT_SMOKE_STORE (make test sets it)")
 
 
-def _table(name: str, **read) -> pd.DataFrame:
-    return pd.read_csv(Path(STORE) / "tables" / f"{name}.csv", **read)
+def _table(name: str) -> pd.DataFrame:
+    return pd.read_csv(Path(STORE) / "tables" / f"{name}.csv")
 
 
 def test_the_walking_tables_have_every_condition():
@@ -73,7 +74,7 @@ def test_every_terrain_video_of_groups_1_and_2_is_in_the_store():
 
 
 def test_the_runs_table_lists_every_run_of_the_grid():
-    runs = _table("runs_smoke", dtype={"trained_at": str})  # a commit may be all digits
+    runs = read_csv(Path(STORE) / "tables" / "runs_smoke.csv")  # text: a commit can be digits
     assert list(runs["run_id"]) == [c.run_id for c in study_grid("smoke", (0,))]
     assert runs["trained_at"].str.fullmatch(r"[0-9a-f]{7}(, [0-9a-f]{7})*").all()
 
