@@ -8,6 +8,7 @@ import socket
 import subprocess
 import sys
 import tarfile
+import tempfile
 import time
 from pathlib import Path
 
@@ -50,6 +51,14 @@ def test_every_group_trains_under_smoke(tmp_path, group):
     prov = folder.provenance()
     assert prov["status"] == "complete" and prov["profile"] == "smoke" and prov["seed"] == 0
     assert prov["packages"]["stable_baselines3"] and prov["wall_time_s"] > 0
+
+
+def test_training_leaves_nothing_in_the_temporary_folder(tmp_path, monkeypatch):
+    scratch = tmp_path / "tmp"
+    scratch.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(scratch))
+    train(make_run_config(0, "flat", 0, "smoke"), root=tmp_path / "store", progress=False)
+    assert not any(p.name.startswith("SB3-") for p in scratch.iterdir())
 
 
 def _trainer_before_first_update(root):

@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 import torch
 from stable_baselines3 import DDPG, SAC, TD3
+from stable_baselines3.common.logger import Logger
 from stable_baselines3.common.noise import NormalActionNoise
 from stable_baselines3.common.vec_env import DummyVecEnv
 
@@ -79,4 +80,8 @@ def make_model(
             np.zeros(dim), s.deterministic_exploration_std * np.ones(dim)
         )
     cls = algorithm_class or ALGORITHM_CLASSES[config.algorithm]
-    return cls("MlpPolicy", env, **kwargs)
+    model = cls("MlpPolicy", env, **kwargs)
+    # A logger with no outputs: stable-baselines3's default one makes an empty /tmp/SB3-<time>
+    # folder for every learner, and nothing reads what it records.
+    model.set_logger(Logger(folder=None, output_formats=[]))
+    return model
