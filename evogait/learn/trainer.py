@@ -254,7 +254,7 @@ class Trainer:
             initial=self.steps_done,
             desc=self.folder.run_id,
             disable=not self.progress,
-            mininterval=1.0 if sys.stderr.isatty() else 30.0,  # logs and notebooks: sparse
+            mininterval=1.0 if sys.stderr.isatty() else 300.0,  # logs and notebooks: 5-min lines
             unit="step",
         )
         try:
