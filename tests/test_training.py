@@ -53,7 +53,7 @@ def test_every_group_trains_under_smoke(tmp_path, group):
     assert prov["packages"]["stable_baselines3"] and prov["wall_time_s"] > 0
 
 
-def test_training_leaves_nothing_in_the_temporary_folder(tmp_path, monkeypatch):
+def test_training_leaves_no_logger_folder_in_the_temporary_folder(tmp_path, monkeypatch):
     scratch = tmp_path / "tmp"
     scratch.mkdir()
     monkeypatch.setattr(tempfile, "tempdir", str(scratch))
