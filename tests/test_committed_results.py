@@ -1,6 +1,7 @@
 """The run folders committed under ``results/runs`` are whole, finished runs of this code: each
 holds every file of a complete run, its configuration reproduces its id, and its provenance names
-a clean commit of this repository's history."""
+a clean commit of this repository's history; and ``results/README.md`` gives each run the wall
+time and final reward that its own files hold."""
 
 import json
 import subprocess
@@ -10,6 +11,7 @@ from pathlib import Path
 import pytest
 
 from evogait.learn.config import RunConfig
+from evogait.study.data import final_reward
 
 REPO = Path(__file__).resolve().parents[1]
 COMPLETE_RUN_FILES = {
@@ -59,3 +61,37 @@ def test_a_committed_run_is_complete_and_traceable(run_id, files):
     assert _git("cat-file", "-e", f"{commit}^{{commit}}").returncode == 0, (
         f"{run_id} was trained from {commit}, which is not in this repository's history"
     )
+
+
+def _results_readme_run_rows() -> list[dict[str, str]]:
+    """The rows of ``results/README.md``'s tables that name a run in their first cell, as
+    ``{column header: cell}``."""
+    rows, header = [], None
+    for line in (REPO / "results" / "README.md").read_text(encoding="utf-8").splitlines():
+        if not line.startswith("|"):
+            header = None
+            continue
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if header is None:
+            header = cells
+        elif cells[0].startswith("`") and cells[0].strip("`") in COMMITTED_RUNS:
+            rows.append(dict(zip(header, cells, strict=True)))
+    return rows
+
+
+def _number(cell: str) -> float:
+    return float(cell.removesuffix(" s").replace("−", "-"))
+
+
+@pytest.mark.parametrize(
+    "row",
+    [r for r in _results_readme_run_rows() if {"wall time", "final reward"} <= r.keys()],
+    ids=lambda r: r["run"].strip("`"),
+)
+def test_results_readme_gives_each_run_its_own_wall_time_and_final_reward(row):
+    run_id = row["run"].strip("`")
+    folder = REPO / "results" / "runs" / run_id
+    config = RunConfig.from_dict(json.loads((folder / "config.json").read_text()))
+    provenance = json.loads((folder / "provenance.json").read_text())
+    assert _number(row["wall time"]) == round(provenance["wall_time_s"]), run_id
+    assert _number(row["final reward"]) == round(final_reward(config, REPO / "results"), 1), run_id
