@@ -10,6 +10,7 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import pytest
 import torch
 
@@ -35,7 +36,7 @@ def test_one_agent_on_ray_computes_the_single_process_run(tmp_path):
     _same_run(folder, alone)
 
 
-def test_two_agents_share_the_runs_steps_and_its_updates(tmp_path):
+def test_two_agents_share_the_runs_steps_and_updates_but_not_their_experience(tmp_path):
     config = make_run_config(2, "flat", 0, "smoke", agents=2)
     assert (
         "-a2-" in config.run_id and "agents" not in make_run_config(2, "flat", 0, "smoke").to_dict()
@@ -45,6 +46,10 @@ def test_two_agents_share_the_runs_steps_and_its_updates(tmp_path):
     assert summary["training_steps"] == 300
     episodes = folder.episodes()
     assert set(episodes["agent"]) == {0, 1}
+    # each agent its own random stream: the learner must not reseed agent 1 with the run's seed
+    first, second = (episodes.loc[episodes["agent"] == a, "return"].to_numpy() for a in (0, 1))
+    n = min(len(first), len(second))
+    assert n > 0 and not np.allclose(first[:n], second[:n])
     assert list(episodes["episode"]) == list(range(len(episodes)))
     assert episodes["end_step"].is_monotonic_increasing and (episodes["end_step"] % 2 == 0).all()
     assert [r["step"] for r in folder.references()] == [100, 200]

@@ -51,10 +51,13 @@ def make_model(
     env: DummyVecEnv,
     buffer_size: int | None = None,
     algorithm_class: type[SAC] | type[TD3] | None = None,
+    seed: int | None = None,
 ) -> Learner:
     """The RL learner with Table 4's settings (two hidden layers, tanh) for ``config.algorithm``
     (``buffer_size`` overrides the schedule's, for a model that only evaluates;
-    ``algorithm_class`` the class, e.g. stable-baselines3's own SAC for comparison)."""
+    ``algorithm_class`` the class, e.g. stable-baselines3's own SAC for comparison; ``seed``
+    the run's unless given: stable-baselines3 reseeds Python, NumPy, torch, the action space and
+    ``env`` with it, so each agent of a team passes its own)."""
     s, p = config.sac, config.schedule
     kwargs: dict[str, Any] = dict(
         learning_rate=s.learning_rate,
@@ -68,7 +71,7 @@ def make_model(
         policy_kwargs=dict(
             net_arch=[p.hidden_units, p.hidden_units], activation_fn=ACTIVATIONS[s.activation]
         ),
-        seed=config.seed,
+        seed=config.seed if seed is None else seed,
         device="cpu",
         verbose=0,
     )

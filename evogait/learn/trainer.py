@@ -165,7 +165,7 @@ class Trainer:
         self.train_env.seed(seed)
         self.ec_env = QuadrupedEnv(fitness_env_config(config), reference)
         self.ec_env.reset(seed=seed + 1)
-        self.model = make_model(config, self.train_env)
+        self.model = make_model(config, self.train_env, seed=seed)
         if self.team.size > 1:
             cast(FastSAC, self.model).gradients = self.team.gradients
             self.team.share_parameters(self.model.policy)
