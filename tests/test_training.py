@@ -46,6 +46,13 @@ def test_every_group_trains_under_smoke(tmp_path, group):
         assert len(candidates) == 2 * (1 + searched + reevaluated)
         assert (candidates["phase"] == "reevaluation").sum() == 2 * reevaluated
         assert candidates["transitions"].sum() == summary["ec_transitions"]
+        # the best candidate an update found is among those it re-evaluates, for every optimizer
+        vector = candidates.filter(regex=r"^v\d+$").columns
+        for _, rows in candidates.groupby("update"):
+            looked = rows[rows["phase"] != "reevaluation"]
+            best = looked.loc[looked["fitness"].idxmax(), vector].to_numpy(float)
+            again = rows.loc[rows["phase"] == "reevaluation", vector].to_numpy(float)
+            assert (again == best).all(axis=1).any()
         total = summary["training_steps"] + summary["ec_transitions"]
         assert summary["replay_buffer_size"] == total
     prov = folder.provenance()

@@ -144,15 +144,18 @@ class ReferenceUpdater:
 
     def _reevaluate(self, evaluate, current, population, fitness) -> tuple[np.ndarray, np.ndarray]:
         """The ``paired`` rule's second look: the best distinct candidates of the last
-        generation and the current reference, each from the same fresh start states. Returns the
-        candidate with the best mean and its gains over the current reference, start by start."""
+        generation and the best so far (the GA keeps it among its elites; the uniform and
+        normal updates of §4.4 only perturb it), and the current reference, each from the same
+        fresh start states. Returns the candidate with the best mean and its gains over the
+        current reference, start by start."""
         settings = self.config.update
-        assert settings is not None
-        order = np.argsort(-fitness, kind="stable")
+        assert settings is not None and self.optimizer is not None
+        pool = [*population, self.optimizer.best_parameters]
+        order = np.argsort(-np.append(fitness, self.optimizer.best_fitness), kind="stable")
         shortlist: list[np.ndarray] = []
         for i in order:
-            if not any(np.array_equal(population[i], c) for c in shortlist):
-                shortlist.append(population[i])
+            if not any(np.array_equal(pool[i], c) for c in shortlist):
+                shortlist.append(pool[i])
             if len(shortlist) == settings.reevaluated_candidates:
                 break
         seeds = [self.start_seed(1, r) for r in range(settings.reevaluation_starts)]
