@@ -185,7 +185,8 @@ class UpdateSettings:
     selection: str = "paired"
     fitness_start_noise_rad: float = 0.05
     """``paired``: uniform noise on each joint of the standing pose at a fitness episode's start,
-    seeded per generation (the start states the candidates share)."""
+    from one seed per update for the baseline and the search (the start state its candidates
+    share) and fresh seeds for the re-evaluation (``ReferenceUpdater.start_seed``)."""
     reevaluated_candidates: int = 3
     reevaluation_starts: int = 4
 
