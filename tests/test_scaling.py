@@ -1,8 +1,9 @@
 """§4.7's measurement plan and its law (``study.scaling``, ``study.stats``), without training."""
 
+import pandas as pd
 import pytest
 
-from evogait.study.scaling import measured_agent_counts, one_boot
+from evogait.study.scaling import agents_repeat_agent_0, measured_agent_counts, one_boot
 from evogait.study.stats import amdahl_speed_up, measured_serial_fraction
 
 
@@ -45,3 +46,25 @@ def test_a_measurement_is_one_boots_only_when_every_session_recorded_the_same_bo
     sessions, verdict
 ):
     assert one_boot(sessions) is verdict
+
+
+def episodes(agent_returns):
+    rows = [
+        {"agent": agent, "return": r, "length": 500}
+        for agent, returns in agent_returns.items()
+        for r in returns
+    ]
+    return pd.DataFrame(rows)
+
+
+@pytest.mark.parametrize(
+    ("table", "verdict"),
+    [
+        (episodes({0: [1.0, 2.0, 3.0], 1: [1.0, 2.0]}), True),  # one stream, agent 1 behind
+        (episodes({0: [1.0, 2.0], 1: [1.0, 2.5]}), False),
+        (episodes({0: [1.0, 2.0], 1: [1.0, 2.0], 2: [4.0]}), True),  # one of three repeats
+        (pd.DataFrame({"return": [1.0], "length": [500]}), False),  # a single-process run
+    ],
+)
+def test_a_team_whose_agent_repeats_agent_0s_episodes_is_marked(table, verdict):
+    assert agents_repeat_agent_0(table) is verdict

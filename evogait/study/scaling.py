@@ -35,6 +35,21 @@ def one_boot(sessions: list[dict[str, Any]]) -> bool | None:
     return len(set(boots)) == 1
 
 
+def agents_repeat_agent_0(episodes: pd.DataFrame) -> bool:
+    """Whether another agent's training episodes repeat agent 0's, return and length alike, as
+    far as both go: the mark of a team whose agents explored with one random stream (runs
+    trained before each agent's learner took the agent's own seed)."""
+    if "agent" not in episodes:
+        return False
+    by_agent = {a: e[["return", "length"]].to_numpy() for a, e in episodes.groupby("agent")}
+    lead = by_agent.pop(0)
+    for other in by_agent.values():
+        n = min(len(lead), len(other))
+        if n and (lead[:n] == other[:n]).all():
+            return True
+    return False
+
+
 def parallel_store(profile: str, root=None) -> Path:
     """The store of §4.7's measurement: its own, so that its single-process run is trained beside
     the parallel ones (the grid's run of the same id was timed beside other runs)."""
@@ -61,7 +76,9 @@ def measure_parallel(
     Records the claims' input, ``tables/parallel_<profile>.json``: the most agents that this
     machine's cores run side by side against one process, and whether all the runs trained on one
     CPU model (``same_cpu``) and within one boot (``one_boot``): a run resumed in a later session,
-    or the terrain's runs trained in two, are timed on machines whose speeds need not agree."""
+    or the terrain's runs trained in two, are timed on machines whose speeds need not agree; and
+    whether every team's agents collected experience of their own (``independent_agents``,
+    ``agents_repeat_agent_0``)."""
     store = parallel_store(profile, root)
     rows = []
     agents = agents or measured_agent_counts()
@@ -87,6 +104,7 @@ def measure_parallel(
                 "final_reward": final_reward(config, store),
                 "reference_update_s": summary.get("reference_update_s"),
                 "cpu": ", ".join(sorted(run_cpus)),
+                "agents_repeat_agent_0": agents_repeat_agent_0(folder.episodes()),
                 "run_id": config.run_id,
             }
         )
@@ -101,6 +119,7 @@ def measure_parallel(
         "seeds": 1,
         "same_cpu": len(cpus) == 1,
         "one_boot": one_boot(sessions),
+        "independent_agents": not table["agents_repeat_agent_0"].any(),
         "cores": os.cpu_count(),
     }
     side_by_side = [n for n in table.index if 1 < n <= (os.cpu_count() or 1)]
