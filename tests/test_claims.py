@@ -185,6 +185,16 @@ def test_success_count_compares_terrains_won_per_seed(won_by_5, won_by_0, verdic
     assert _judge("ga_helps_37d", runs[1:])["seeds"] == 2  # seed 0 of group 5 lacks a terrain
 
 
+def test_one_terrain_gained_in_every_seed_is_the_minimum_effect_exactly():
+    runs = [
+        _run(g, t, s, success=i < won)
+        for g, won in ((5, 2), (0, 1))
+        for i, t in enumerate(FIG5_TERRAINS)
+        for s in range(6)
+    ]
+    assert _judge("ga_helps_37d", runs)["verdict"] == "reproduced"
+
+
 def _walk(terrain="flat", speed=0.5, pushes=False, test_pushes=False, seed=0, episode=0, **m):
     return {
         "group": 2,
@@ -328,6 +338,27 @@ def test_upstairs_costliest_leaves_out_falls(power, wsm, fell, verdict):
         assert "left out (falls): up_downstairs, upstairs_downslope" in row["ours"]
 
 
+def test_upstairs_costliest_keeps_a_terrain_with_falls_in_half_its_episodes():
+    walks = _terrain_walks({"up_downstairs": 300}, {"up_downstairs": 2.0})
+    for w in walks:
+        if w["terrain"] == "up_downstairs" and w["episode"] < 5:
+            w["fell"] = True
+    row = _judge("upstairs_costliest", walks=walks)
+    assert row["verdict"].startswith("reproduced") and "left out" not in row["ours"]
+
+
+def test_upstairs_costliest_counts_the_seeds_of_the_terrains_it_compares():
+    walks = _terrain_walks({"up_downstairs": 300}, {"up_downstairs": 2.0})
+    walks += [
+        {**w, "seed": s}
+        for s in (1, 2)
+        for w in _terrain_walks({"up_downstairs": 300}, {"up_downstairs": 2.0})
+        if w["terrain"] != "up_downstairs"
+    ]
+    row = _judge("upstairs_costliest", walks=walks)
+    assert row["verdict"] == "reproduced (1 seed: indicative)"
+
+
 def test_upstairs_costliest_waits_for_every_terrain():
     walks = [w for w in _terrain_walks({}, {}) if w["terrain"] != "slope_20"]
     row = _judge("upstairs_costliest", walks=walks)
@@ -369,6 +400,15 @@ def test_parallel_speedup(ratios, verdict):
         for t, r in ratios.items()
     }
     assert _judge("parallel_halves_time", parallel=measured)["verdict"] == verdict
+
+
+def test_a_parallel_measurement_whose_agents_shared_one_stream_says_so():
+    measured = {"single_s": 100.0, "parallel_s": 55.0, "agents": 2, "seeds": 1}
+    row = _judge(
+        "parallel_halves_time", parallel={"flat": {**measured, "independent_agents": False}}
+    )
+    assert "repeated one stream of experience" in row["ours"]
+    assert "repeated" not in _judge("parallel_halves_time", parallel={"flat": measured})["ours"]
 
 
 @pytest.mark.parametrize(

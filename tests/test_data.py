@@ -1,10 +1,13 @@
 """``study.data``, the study's reader of the store: the final window, Fig. 11's window and
 Fig. 5's curves per group and terrain."""
 
+from dataclasses import replace
+
 import pandas as pd
 import pytest
 
 from evogait.learn.config import make_run_config
+from evogait.sim.rewards import RewardWeights
 from evogait.store import RunFolder, write_json, write_table
 from evogait.study import data
 
@@ -98,3 +101,11 @@ def test_the_runs_table_lists_each_complete_run_with_its_provenance_and_walking_
     low, high = (float(d) for d in tested["distance_m"].split("–"))
     distances = [e["distance_m"] for e in record["per_episode"]]
     assert (low, high) == (round(min(distances), 2), round(max(distances), 2))
+
+
+def test_the_reward_ceiling_is_the_runs_own():
+    config = make_run_config(2, "flat", 0, "quick")
+    assert data.reward_ceiling(config) == pytest.approx(500 * (1.5 * 0.5 + 0.6))
+    weights = RewardWeights(velocity=3.0, base_motion=0.2)
+    reweighted = replace(config, env=replace(config.env, reward_weights=weights))
+    assert data.reward_ceiling(reweighted) == pytest.approx(500 * (3.0 * 0.5 + 0.2))

@@ -246,11 +246,11 @@ def judge_success_count_gain(c: paper.Claim, data: StudyData) -> list[Part]:
     label = f"{len(c.terrains)} terrains"
     if not seeds:
         return [Part(label, None)]
-    d = [(counts[new][s] - counts[old][s]) / len(c.terrains) for s in seeds]
-    outcome, text = compare(d, 1 / len(c.terrains))
+    d = [counts[new][s] - counts[old][s] for s in seeds]
+    outcome, text = compare(d, 1)
     a = np.mean([counts[new][s] for s in seeds])
     b = np.mean([counts[old][s] for s in seeds])
-    text = f"succeeds on {a:.1f} vs {b:.1f} of {label}; share gained {text}"
+    text = f"succeeds on {a:.1f} vs {b:.1f} of {label}; terrains gained {text}"
     return [Part(label, outcome, text, len(seeds))]
 
 
@@ -381,16 +381,16 @@ def judge_costliest_terrain(c: paper.Claim, data: StudyData) -> list[Part]:
     kept = [
         t
         for t in c.terrains
-        if (standing["terrain"] == t).sum() * 2 > (walks["terrain"] == t).sum()
+        if (standing["terrain"] == t).sum() * 2 >= (walks["terrain"] == t).sum()
     ]
     left_out = sorted(set(c.terrains) - set(kept))
     note = f"; left out (falls): {', '.join(left_out)}" if left_out else ""
     up = [t for t in kept if t in paper.UPSTAIRS_TERRAINS]
     others = [t for t in kept if t not in paper.UPSTAIRS_TERRAINS]
-    seeds = walks["seed"].nunique()
     parts = []
     for label, measure in zip(labels, ("mean_power_w", "mean_wsm_m"), strict=True):
         if not up or not others:
+            seeds = walks["seed"].nunique()
             parts.append(
                 Part(
                     label, "none", f"{label}: no upstairs terrain walked without falls{note}", seeds
@@ -402,6 +402,8 @@ def judge_costliest_terrain(c: paper.Claim, data: StudyData) -> list[Part]:
         top_other = max(others, key=lambda t: means[t])
         a = standing.loc[standing["terrain"] == top_up, measure].dropna().to_numpy()
         b = standing.loc[standing["terrain"] == top_other, measure].dropna().to_numpy()
+        compared = standing[standing["terrain"].isin([top_up, top_other])]
+        seeds = int(compared.groupby("terrain")["seed"].nunique().min())
         rise = (means[top_up] - means[top_other]) / means[top_other]
         low, high = (x / means[top_other] for x in difference_interval(a, b))
         outcome = outcome_of(rise, low, high, RELATIVE_EFFECT)
@@ -454,6 +456,8 @@ def judge_parallel_speedup(c: paper.Claim, data: StudyData) -> list[Part]:
         projected = m.get("projected_speed_up", {}).get(str(paper.PARALLEL_AGENTS))
         if projected is not None:
             text += f"; Amdahl projects {1 / projected:.2f} with {paper.PARALLEL_AGENTS}"
+        if m.get("independent_agents") is False:
+            text += "; its agents repeated one stream of experience (times only)"
         parts.append(Part(t, outcome, text, int(m.get("seeds", 1))))
     return parts
 

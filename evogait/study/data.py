@@ -26,7 +26,6 @@ import pandas as pd
 from evogait import paper
 from evogait.learn.config import PROFILES, RunConfig, make_run_config
 from evogait.sim.measures import FEATURE_COUNTS
-from evogait.sim.rewards import RewardWeights
 from evogait.sim.terrain import DEFAULT_H_READING
 from evogait.store import RunFolder, machine_label, read_json, results_root
 from evogait.study.experiments import study_grid
@@ -102,8 +101,8 @@ def succeeded(config: RunConfig, root=None) -> bool | None:
 def reward_ceiling(config: RunConfig, steps: int | None = None) -> float:
     """The return of a perfect episode of ``steps`` (default: a training episode): ω_v·V_d for
     R_v = min(V_d, V_c) plus ω_b for R_b ≤ 1 at every step; every other term of Table 1 is a
-    penalty (≤ 0)."""
-    w = RewardWeights()
+    penalty (≤ 0); with the run's own weights."""
+    w = config.env.reward_weights
     steps = config.env.episode_steps if steps is None else steps
     return steps * (w.velocity * config.env.desired_speed_m_s + w.base_motion)
 
