@@ -51,6 +51,15 @@ def test_group_curves_hold_each_terrains_complete_groups(smoke_store):
     assert (curve["seeds"] == 1).all() and curve["step"].is_monotonic_increasing
 
 
+def test_training_curves_leave_out_cut_episodes(smoke_store):
+    root, config = smoke_store
+    episodes = data.run_episodes(config, root)
+    ended = episodes[episodes["termination_reason"] != "cut"]
+    assert 0 < len(ended) < len(episodes)
+    curve = data.training_curve([config], root, bins=1)
+    assert curve["mean"].iloc[0] == pytest.approx(ended["return"].mean())
+
+
 def _updated_run(tmp_path, selection: str, accepted: bool) -> RunFolder:
     """A run folder whose one update searched (best search episode 9.0 against a baseline of
     2.0) and, under ``paired``, looked again at the kept reference (-1) and two candidates."""

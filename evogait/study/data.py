@@ -131,13 +131,15 @@ def final_fitness(folder: RunFolder) -> float | None:
 
 def training_curve(configs: Iterable[RunConfig], root=None, bins: int = 40) -> pd.DataFrame | None:
     """Episode return against training step for runs that differ only in seed: per step bin the
-    mean over seeds (each seed's mean in the bin) and a 95 % bootstrap interval across seeds."""
+    mean over seeds (each seed's mean in the bin) and a 95 % bootstrap interval across seeds.
+    Episodes cut at a reference update or checkpoint are left out, as from the final reward."""
     configs = list(configs)
     per_seed = []
     for c in configs:
         e = run_episodes(c, root)
         if e is None:
             continue
+        e = e[e["termination_reason"] != "cut"]
         edges = np.linspace(0, c.schedule.total_steps, bins + 1)
         e = e.assign(bin=np.clip(np.digitize(e["end_step"], edges) - 1, 0, bins - 1))
         per_seed.append(e.groupby("bin")["return"].mean().rename(c.seed))
