@@ -59,6 +59,31 @@ def test_paired_comparison_needs_an_interval_above_zero_and_the_minimum_effect(
     assert stats.compare(differences, claims.MIN_EFFECT)[0] == outcome
 
 
+def test_the_hierarchical_interval_widens_with_the_seeds_disagreement():
+    rng = np.random.default_rng(1)
+    agreeing = [0.10 + 0.01 * rng.standard_normal(10) for _ in range(3)]
+    one_seed_carries = [0.30 + 0.01 * rng.standard_normal(10)] + [
+        0.0 + 0.01 * rng.standard_normal(10) for _ in range(2)
+    ]
+    low, high = stats.nested_difference_interval(agreeing)
+    assert 0.09 < low < 0.10 < high < 0.11
+    pooled = stats.mean_interval(np.concatenate(one_seed_carries))
+    nested = stats.nested_difference_interval(one_seed_carries)
+    assert pooled[0] > 0.05 and nested[0] < 0.01  # episodes alone would call it a rise
+    assert nested[1] - nested[0] > 2 * (pooled[1] - pooled[0])
+    a, b = [np.array([5.0, 6.0, 7.0, 6.5])], [np.array([1.0, 2.0, 1.5])]
+    assert stats.nested_difference_interval(a, b) == stats.difference_interval(a[0], b[0])
+    assert stats.nested_difference_interval(a + [np.array([9.0, 9.5, 8.0])], b)[1] > 6.5
+
+
+def test_a_comparison_over_episodes_of_several_seeds_bootstraps_the_seeds_too():
+    rise = np.r_[np.full(10, 0.30), np.full(20, 0.0)] + 0.01 * np.sin(np.arange(30))
+    seeds = np.repeat([0, 1, 2], 10)
+    assert stats.compare(rise, 0.05)[0] == "holds"
+    outcome, text = stats.compare(rise, 0.05, seeds)
+    assert outcome == "none" and text.endswith("n=30 in 3 seeds")
+
+
 def test_interquartile_mean_and_probability_of_improvement_on_literal_scores():
     scores = np.array([[0.0, 1.0], [2.0, 3.0], [4.0, 100.0], [5.0, 6.0]])  # 4 runs × 2 tasks
     assert stats.interquartile_mean(scores) == pytest.approx(np.mean([2, 3, 4, 5]))

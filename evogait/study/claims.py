@@ -21,8 +21,8 @@ from evogait.study.experiments import H_READING_TERRAINS
 from evogait.study.stats import (
     Part,
     compare,
-    difference_interval,
     interquartile_mean,
+    nested_difference_interval,
     outcome_of,
     probability_of_improvement,
     share_outcome,
@@ -309,7 +309,9 @@ def judge_speed_trend(c: paper.Claim, data: StudyData) -> list[Part]:
             continue
         base = pairs[f"{c.measure}_b"].mean()
         outcome, text = compare(
-            (pairs[f"{c.measure}_a"] - pairs[f"{c.measure}_b"]) / base, RELATIVE_EFFECT
+            (pairs[f"{c.measure}_a"] - pairs[f"{c.measure}_b"]) / base,
+            RELATIVE_EFFECT,
+            pairs["seed"],
         )
         text = f"{label}: {base:.3g} → {pairs[f'{c.measure}_a'].mean():.3g}, relative rise {text}"
         parts.append(Part(label, outcome, text, min(a["seed"].nunique(), b["seed"].nunique())))
@@ -330,7 +332,8 @@ def judge_push_stability(c: paper.Claim, data: StudyData) -> list[Part]:
     if wsm.empty:
         return [Part("under pushes", "none", f"trained with vs without: {falls}", seeds)]
     base = wsm["mean_wsm_m_a"].mean()
-    outcome, text = compare((wsm["mean_wsm_m_a"] - wsm["mean_wsm_m_b"]) / base, RELATIVE_EFFECT)
+    reduction = (wsm["mean_wsm_m_a"] - wsm["mean_wsm_m_b"]) / base
+    outcome, text = compare(reduction, RELATIVE_EFFECT, wsm["seed"])
     power_change = pushed["mean_power_w"].mean() / plain["mean_power_w"].mean() - 1
     if outcome == "holds" and abs(power_change) > SIMILAR_POWER_FRACTION:
         outcome = "short"
@@ -400,12 +403,11 @@ def judge_costliest_terrain(c: paper.Claim, data: StudyData) -> list[Part]:
         means = standing.groupby("terrain")[measure].mean()
         top_up = max(up, key=lambda t: means[t])
         top_other = max(others, key=lambda t: means[t])
-        a = standing.loc[standing["terrain"] == top_up, measure].dropna().to_numpy()
-        b = standing.loc[standing["terrain"] == top_other, measure].dropna().to_numpy()
         compared = standing[standing["terrain"].isin([top_up, top_other])]
         seeds = int(compared.groupby("terrain")["seed"].nunique().min())
+        a, b = (_per_seed(compared[compared["terrain"] == t], measure) for t in (top_up, top_other))
         rise = (means[top_up] - means[top_other]) / means[top_other]
-        low, high = (x / means[top_other] for x in difference_interval(a, b))
+        low, high = (x / means[top_other] for x in nested_difference_interval(a, b))
         outcome = outcome_of(rise, low, high, RELATIVE_EFFECT)
         text = (
             f"{label}: {top_up} {means[top_up]:.3g} vs {top_other} {means[top_other]:.3g} "
@@ -413,6 +415,11 @@ def judge_costliest_terrain(c: paper.Claim, data: StudyData) -> list[Part]:
         )
         parts.append(Part(label, outcome, text, seeds))
     return parts
+
+
+def _per_seed(walks: pd.DataFrame, measure: str) -> list[np.ndarray]:
+    """A walking measure's values grouped by seed (``nested_difference_interval``'s samples)."""
+    return [g[measure].dropna().to_numpy() for _, g in walks.groupby("seed")]
 
 
 def judge_algorithm_order(c: paper.Claim, data: StudyData) -> list[Part]:

@@ -47,6 +47,40 @@ def difference_interval(
     return float(low), float(high)
 
 
+def nested_difference_interval(
+    a: Sequence[Sequence[float]],
+    b: Sequence[Sequence[float]] | None = None,
+    confidence: float = 0.95,
+) -> tuple[float, float]:
+    """95 % interval of mean(a) − mean(b) (of mean(a) when ``b`` is None) where each sample is
+    values nested in groups, a walking test's episodes within the seeds of its policies: the
+    hierarchical bootstrap, which resamples a sample's groups and then the values within each
+    group picked, so that seed-to-seed differences widen the interval as much as they should
+    (percentile interval, fixed seed). With one group in every sample it is
+    ``difference_interval`` of the values."""
+    given = [a] if b is None else [a, b]
+    samples = [[np.asarray(g, dtype=float) for g in s if len(g)] for s in given]
+    if any(not s for s in samples):
+        return float("nan"), float("nan")
+    if all(len(s) == 1 for s in samples):
+        return difference_interval(samples[0][0], None if b is None else samples[1][0], confidence)
+    rng = np.random.default_rng(0)
+
+    def resampled_mean(groups: list[np.ndarray]) -> float:
+        picked = rng.integers(len(groups), size=len(groups))
+        return float(np.concatenate([rng.choice(groups[i], len(groups[i])) for i in picked]).mean())
+
+    means = np.array(
+        [
+            resampled_mean(samples[0]) - (resampled_mean(samples[1]) if b is not None else 0.0)
+            for _ in range(4999)
+        ]
+    )
+    tail = (1 - confidence) / 2
+    low, high = np.quantile(means, [tail, 1 - tail])
+    return float(low), float(high)
+
+
 def amdahl_speed_up(serial_fraction: float, agents):
     """Amdahl's law: the speed-up of ``agents`` over one when ``serial_fraction`` of one
     process's time does not parallelise."""
@@ -160,14 +194,25 @@ def outcome_of(mean: float, low: float, high: float, min_effect: float) -> str:
     return "none"
 
 
-def compare(differences: Sequence[float], min_effect: float) -> tuple[str, str]:
+def compare(
+    differences: Sequence[float], min_effect: float, seeds: Sequence[int] | None = None
+) -> tuple[str, str]:
     """Outcome (``outcome_of``) and description of a paired comparison: ``differences`` per
-    seed (or episode), already on the claim's scale, with the 95 % BCa interval of their mean."""
+    seed (or episode), already on the claim's scale, with the 95 % BCa interval of their mean;
+    episodes of several ``seeds`` (each difference's) get the hierarchical interval
+    (``nested_difference_interval``)."""
     d = np.asarray(differences, dtype=float)
     mean = float(d.mean())
-    low, high = mean_interval(list(d))
+    if seeds is None or len(set(seeds)) < 2:
+        low, high = mean_interval(list(d))
+        n = f"n={len(d)}"
+    else:
+        labels = np.asarray(seeds)
+        by_seed = [d[labels == s] for s in np.unique(labels)]
+        low, high = nested_difference_interval(by_seed)
+        n = f"n={len(d)} in {len(by_seed)} seeds"
     interval = f" [{low:+.3f}, {high:+.3f}]" if np.isfinite(low) else ""
-    return outcome_of(mean, low, high, min_effect), f"{mean:+.3f}{interval}, n={len(d)}"
+    return outcome_of(mean, low, high, min_effect), f"{mean:+.3f}{interval}, {n}"
 
 
 def share_outcome(share: float, opposite: str = "opposite") -> str:
