@@ -268,6 +268,16 @@ def test_power_rises_with_speed_paired_over_episodes(powers, verdict):
     assert _judge("power_rises_with_speed", walks=walks)["verdict"] == verdict
 
 
+def test_a_speed_whose_every_episode_fell_still_counts_its_seeds():
+    walks = [
+        w
+        for v, p in zip(paper.AVERAGE_SPEEDS_M_S, (100, 200, 300), strict=True)
+        for s in range(3)
+        for w in _episodes(speed=v, seed=s, mean_power_w=p, fell=v > 2)
+    ]
+    assert _judge("power_rises_with_speed", walks=walks)["verdict"] == "partly"
+
+
 @pytest.mark.parametrize(
     ("wsm", "power", "verdict"),
     [

@@ -304,8 +304,9 @@ def judge_speed_trend(c: paper.Claim, data: StudyData) -> list[Part]:
             parts.append(Part(label, None))
             continue
         pairs = _episode_pairs(a, b, c.measure)
+        seeds = min(a["seed"].nunique(), b["seed"].nunique())
         if pairs.empty:
-            parts.append(Part(label, "none", f"{label}: a fall in every episode", 0))
+            parts.append(Part(label, "none", f"{label}: a fall in every episode", seeds))
             continue
         base = pairs[f"{c.measure}_b"].mean()
         outcome, text = compare(
@@ -314,7 +315,7 @@ def judge_speed_trend(c: paper.Claim, data: StudyData) -> list[Part]:
             pairs["seed"],
         )
         text = f"{label}: {base:.3g} → {pairs[f'{c.measure}_a'].mean():.3g}, relative rise {text}"
-        parts.append(Part(label, outcome, text, min(a["seed"].nunique(), b["seed"].nunique())))
+        parts.append(Part(label, outcome, text, seeds))
     return parts
 
 
