@@ -298,6 +298,15 @@ def test_push_claim_compares_both_policies_under_the_same_pushes(wsm, power, ver
     assert "falls 0 vs 0 of 10" in row["ours"]
 
 
+def test_push_claim_reads_power_over_the_episodes_it_reads_wsm_over():
+    walks = _episodes(pushes=False, test_pushes=True)
+    walks += _episodes(pushes=True, test_pushes=True, mean_wsm_m=0.03)
+    walks[-1] |= {"fell": True, "mean_power_w": 2000.0}  # a fall's transient, left out of both
+    row = _judge("pushes_stabler", walks=walks)
+    assert row["verdict"] == "reproduced (1 seed: indicative)"
+    assert "falls 1 vs 0 of 10" in row["ours"]
+
+
 @pytest.mark.parametrize(
     ("through", "falls", "verdict"),
     [(9, 1, "reproduced"), (5, 0, "partly"), (0, 10, "contradicted")],

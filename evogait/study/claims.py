@@ -321,8 +321,9 @@ def judge_speed_trend(c: paper.Claim, data: StudyData) -> list[Part]:
 
 def judge_push_stability(c: paper.Claim, data: StudyData) -> list[Part]:
     """Both 0.5 m/s flat policies meet the same pushes: the one trained with pushes has a
-    smaller WSM (paired over episodes without a fall, ``RELATIVE_EFFECT``) at a mean power
-    within ``SIMILAR_POWER_FRACTION``; stabler at a different power is short of the claim."""
+    smaller WSM (paired over episodes without a fall, ``RELATIVE_EFFECT``) at a mean power over
+    the same episodes within ``SIMILAR_POWER_FRACTION``; stabler at a different power is short
+    of the claim."""
     pushed = _walks(data, True, group=2, terrain="flat", pushes=True)
     plain = _walks(data, True, group=2, terrain="flat", pushes=False)
     if pushed.empty or plain.empty:
@@ -335,7 +336,8 @@ def judge_push_stability(c: paper.Claim, data: StudyData) -> list[Part]:
     base = wsm["mean_wsm_m_a"].mean()
     reduction = (wsm["mean_wsm_m_a"] - wsm["mean_wsm_m_b"]) / base
     outcome, text = compare(reduction, RELATIVE_EFFECT, wsm["seed"])
-    power_change = pushed["mean_power_w"].mean() / plain["mean_power_w"].mean() - 1
+    power = _episode_pairs(plain, pushed, "mean_power_w")
+    power_change = power["mean_power_w_b"].mean() / power["mean_power_w_a"].mean() - 1
     if outcome == "holds" and abs(power_change) > SIMILAR_POWER_FRACTION:
         outcome = "short"
     text = (
