@@ -101,8 +101,8 @@ def make_store(root: Path) -> Path:
                 "paper": "x",
                 "ours": "y",
                 "profile": "quick",
-                "seeds": "0",
-                "verdict": "not reproduced",
+                "seeds": "1",
+                "verdict": "not reproduced (1 seed: indicative)",
                 "shown_in": "figures/absent.png;notebooks/absent.ipynb",
                 "key": "algorithm_order",
                 "interpretations": "37",
@@ -200,10 +200,11 @@ def test_the_front_page_counts_verdicts_and_names_the_departures(built: Path):
     counts = re.search(r'<table id="verdict-counts">.*?</table>', page, re.S).group(0)
     quick = re.search(r"<tr><td>quick</td>(.*?)</tr>", counts).group(1)
     # reproduced, partly, not reproduced, contradicted, incomplete, not yet run, not a result,
-    # unrecognised, all
-    assert re.findall(r"<td>(\d+)</td>", quick) == ["1", "0", "1", "0", "0", "1", "0", "0", "3"]
+    # unrecognised, all, of them indicative
+    counted = ["1", "0", "1", "0", "0", "1", "0", "0", "3", "1"]
+    assert re.findall(r"<td>(\d+)</td>", quick) == counted
     smoke = re.search(r"<tr><td>smoke</td>(.*?)</tr>", counts).group(1)
-    assert re.findall(r"<td>(\d+)</td>", smoke)[-2:] == ["1", "1"]  # "n/a": unrecognised
+    assert re.findall(r"<td>(\d+)</td>", smoke)[-3:] == ["1", "1", "0"]  # "n/a": unrecognised
     departures = page[page.index("departures that matter most") :]
     # 38 rests under two claims, 8, 28 and 37 under one each: 38 comes first
     numbers = re.findall(r'href="interpretations.html#interpretation-(\d+)"', departures)

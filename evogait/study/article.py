@@ -329,7 +329,9 @@ def _order(profile: str) -> tuple[int, str]:
 
 
 def _verdict_counts(rows: Sequence[ClaimRow]) -> str:
-    """The verdict counts per profile: a stacked-bar chart (inline SVG) and its numbers."""
+    """The verdict counts per profile: a stacked-bar chart (inline SVG) and its numbers, with
+    how many of each profile's verdicts rest on fewer than three seeds (``stats.verdict``'s
+    "indicative" mark: a 1-seed "reproduced" counts under "reproduced" in the bars)."""
     counts = {p: Counter(r.category for r in rows if r.profile == p) for p in _profiles(rows)}
     if not counts:
         return nothing()
@@ -369,10 +371,11 @@ def _verdict_counts(rows: Sequence[ClaimRow]) -> str:
         f'height="{height}" xmlns="http://www.w3.org/2000/svg">'
         "<title>Verdict counts per profile</title>" + "".join(shapes) + "</svg>"
     )
+    indicative = Counter(r.profile for r in rows if "indicative" in r.verdict)
     numbers = table(
-        ["profile", *VERDICT_CATEGORIES, "claim rows"],
+        ["profile", *VERDICT_CATEGORIES, "claim rows", "of them indicative (under 3 seeds)"],
         [
-            [p, *(c.get(k, 0) for k in VERDICT_CATEGORIES), sum(c.values())]
+            [p, *(c.get(k, 0) for k in VERDICT_CATEGORIES), sum(c.values()), indicative[p]]
             for p, c in counts.items()
         ],
         table_id="verdict-counts",
