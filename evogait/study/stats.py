@@ -9,6 +9,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy import stats
 
 
@@ -19,7 +20,7 @@ def mean_interval(values: Sequence[float], confidence: float = 0.95) -> tuple[fl
 
 
 def difference_interval(
-    a: Sequence[float], b: Sequence[float] | None, confidence: float = 0.95
+    a: ArrayLike, b: ArrayLike | None, confidence: float = 0.95
 ) -> tuple[float, float]:
     """BCa interval of mean(a) − mean(b) for independent samples (of mean(a) when ``b`` is
     None); (nan, nan) when a sample has fewer than ``MIN_SEEDS`` values."""
@@ -48,8 +49,8 @@ def difference_interval(
 
 
 def nested_difference_interval(
-    a: Sequence[Sequence[float]],
-    b: Sequence[Sequence[float]] | None = None,
+    a: Sequence[ArrayLike],
+    b: Sequence[ArrayLike] | None = None,
     confidence: float = 0.95,
 ) -> tuple[float, float]:
     """95 % interval of mean(a) − mean(b) (of mean(a) when ``b`` is None) where each sample is
@@ -59,7 +60,8 @@ def nested_difference_interval(
     (percentile interval, fixed seed). With one group in every sample it is
     ``difference_interval`` of the values."""
     given = [a] if b is None else [a, b]
-    samples = [[np.asarray(g, dtype=float) for g in s if len(g)] for s in given]
+    arrays = [[np.asarray(g, dtype=float) for g in s] for s in given]
+    samples = [[g for g in s if g.size] for s in arrays]
     if any(not s for s in samples):
         return float("nan"), float("nan")
     if all(len(s) == 1 for s in samples):
