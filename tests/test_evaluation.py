@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from evogait import paper
 from evogait.__main__ import main
 from evogait.learn.config import make_run_config
 from evogait.learn.training import train
@@ -26,7 +27,8 @@ from evogait.sim.measures import (
 from evogait.sim.robot import GO1
 from evogait.sim.terrain import get_terrain
 from evogait.store import CorruptRunError, RunFolder
-from evogait.study import evaluation
+from evogait.study import claims, evaluation
+from evogait.study.data import study_data
 from evogait.study.evaluation import evaluate_run, record_video, walking_test
 
 # legs FR, FL, RR, RL: a 0.4 m × 0.2 m rectangle centred on the origin
@@ -346,6 +348,32 @@ def test_walking_records_are_kept_in_the_store_and_reused(smoke_store, monkeypat
             evaluation.walking_record(config, root, settings)
     with pytest.raises(ValueError, match="at least 1 episode"):
         evaluation.WalkingTestSettings(episodes=0)
+
+
+def test_the_walking_table_tests_every_seed_so_the_claims_read_them_all(smoke_store):
+    root, config = smoke_store
+    second = make_run_config(2, "flat", 1, "smoke")
+    train(second, root=root, progress=False)
+    conditions = {
+        "0.5 m/s": {"group": 2, "terrain": "flat"},
+        "1.5 m/s": {"group": 2, "terrain": "flat", "desired_speed_m_s": 1.5},
+    }
+    table = evaluation.walking_table("smoke", [0, 1], conditions, root)
+    assert list(zip(table["condition"], table["seed"], strict=True)) == [
+        ("0.5 m/s", 0),
+        ("1.5 m/s", 0),
+        ("0.5 m/s", 1),
+        ("1.5 m/s", 1),
+    ]
+    assert list(table["run_id"]) == [config.run_id, "not yet run", second.run_id, "not yet run"]
+    assert table["mean_speed_m_s"].notna().tolist() == [True, False, True, False]
+    for run in (config, second):  # recorded where the claims read them
+        record = evaluation.walking_record(run, root, compute=False)
+        assert record is not None and record["episodes"] == 10
+    speed = claims.judge_speed_tracking(
+        paper.claim("speed_tracking"), study_data("smoke", [0, 1], root)
+    )
+    assert [(p.label, p.seeds) for p in speed if p.outcome is not None] == [("0.5 m/s", 2)]
 
 
 def test_two_callers_wanting_one_walking_test_at_once_run_it_once(smoke_store, monkeypatch):

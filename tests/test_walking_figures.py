@@ -22,7 +22,6 @@ def test_panels_of_a_stored_run_are_drawn_and_saved(smoke_store):
     saved = {p.name for p in (root / "figures").iterdir()}
     for name in ("fig6a_flat", "fig6d_flat", "fig6e_flat", "fig6f_flat"):
         assert {f"{name}_smoke.png", f"{name}_smoke.svg"} <= saved
-    assert figures.record_of(config)["episodes"] == 10
     assert figures.missing == []
     assert "smoke profile: not a result" in figures.tag
 
@@ -30,7 +29,7 @@ def test_panels_of_a_stored_run_are_drawn_and_saved(smoke_store):
 def test_a_run_not_yet_in_the_store_is_named_once_and_drawn_empty(tmp_path):
     figures = WalkingFigures("quick", 0, tmp_path, save=False)
     config = make_run_config(2, "upslope_downstairs", 0, "quick")
-    assert figures.trace_of(config) is None and figures.record_of(config) is None
+    assert figures.trace_of(config) is None
     figures.joint_panel(config, None, "fig6i", "joints")
     figures.series_panel(plots.plot_wsm, {"0.5 m/s": None}, [config], "fig6n", "WSM")
     assert figures.missing == [config.run_id]

@@ -11,7 +11,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -23,7 +23,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 
 from evogait import paper
 from evogait.gait.reference import ReferenceGenerator
-from evogait.learn.config import RunConfig
+from evogait.learn.config import RunConfig, make_run_config
 from evogait.learn.model import base_reference, make_model
 from evogait.sim.env import EnvConfig, QuadrupedEnv
 from evogait.sim.measures import (
@@ -536,7 +536,8 @@ def gait_video(config: RunConfig, root=None, duration_s: float = 4.0) -> tuple[P
 
 def walking_summary(records: Mapping[str, Mapping[str, Any] | None]) -> pd.DataFrame:
     """One row per condition (``records`` maps a label to a ``walking_record`` or None for a
-    run not yet made): the test, falls, mean speed, power, WSM and the features passed."""
+    run not yet made): the test, falls, mean speed, power, WSM and the features passed; a run
+    not yet made has its measures empty."""
     rows: list[dict[str, Any]] = []
     for label, r in records.items():
         if r is None:
@@ -557,5 +558,29 @@ def walking_summary(records: Mapping[str, Mapping[str, Any] | None]) -> pd.DataF
                 **passed,
             }
         )
-    table = pd.DataFrame(rows).round(4)
-    return table.astype({"falls": "Int64"}) if "falls" in table else table
+    columns = ["condition", "run_id", "test", "falls", "mean_speed_m_s", "mean_power_w"]
+    columns += ["mean_wsm_m", *(k for k in FEATURE_COUNTS if any(k in row for row in rows))]
+    return pd.DataFrame(rows, columns=columns).round(4).astype({"falls": "Int64"})
+
+
+def walking_table(
+    profile: str,
+    seeds: Iterable[int],
+    conditions: Mapping[str, Mapping[str, Any]],
+    root=None,
+    settings: WalkingTestSettings = STUDY_WALKING_TEST,
+) -> pd.DataFrame:
+    """``walking_summary`` of every condition for every seed, a ``seed`` column beside: a
+    condition is the ``make_run_config`` choices besides seed and profile (``{"group": 2,
+    "terrain": "flat"}``). A complete run's test is read from the store or run and recorded
+    there (so the claims, which read records only, see every seed tested); a run not complete
+    in the store is "not yet run"."""
+    tables = []
+    for seed in seeds:
+        records = {}
+        for label, choices in conditions.items():
+            config = make_run_config(seed=seed, profile=profile, **choices)
+            complete = RunFolder(root, config.run_id).complete
+            records[label] = walking_record(config, root, settings) if complete else None
+        tables.append(walking_summary(records).assign(seed=seed))
+    return pd.concat(tables, ignore_index=True)

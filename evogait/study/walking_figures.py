@@ -61,14 +61,6 @@ class WalkingFigures:
             config, self.root, self.duration_s, reference_only=reference_only
         )
 
-    def record_of(
-        self, config: RunConfig, settings=evaluation.STUDY_WALKING_TEST
-    ) -> dict[str, Any] | None:
-        """The run's walking test (recorded in the store), None if not yet run."""
-        if not self.complete(config):
-            return None
-        return evaluation.walking_record(config, self.root, settings)
-
     # -- figures ----------------------------------------------------------------------------
     def finish(self, fig: Figure, name: str, title: str) -> None:
         """Title the figure with the profile and seed; save it as ``<name>_<profile>``."""
