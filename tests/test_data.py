@@ -1,12 +1,14 @@
 """``study.data``, the study's reader of the store: the final window, Fig. 11's window and
 Fig. 5's curves per group and terrain."""
 
+import shutil
 from dataclasses import replace
 
 import pandas as pd
 import pytest
 
 from evogait.learn.config import make_run_config
+from evogait.learn.training import train
 from evogait.sim.rewards import RewardWeights
 from evogait.store import RunFolder, write_json, write_table
 from evogait.study import data
@@ -39,6 +41,20 @@ def test_fig11_reads_the_first_fifth_of_the_steps():
     assert list(shares.index) == [7_500, 22_500]
     assert shares.loc[7_500].to_dict() == {"velocity": 0.0, "unexpected_contact": 1.0}
     assert shares.loc[22_500].to_dict() == {"velocity": 0.5, "unexpected_contact": 0.5}
+
+
+def test_fig11_shares_are_the_mean_over_the_seeds_in_the_store(smoke_store, tmp_path):
+    store, first = smoke_store  # seed 0 complete
+    root = shutil.copytree(store, tmp_path / "results")  # another seed is trained into it
+    second, missing = (make_run_config(2, "flat", s, "smoke") for s in (1, 2))
+    assert data.reward_constituents([missing], root) == (None, [])
+    train(second, root=root, progress=False)
+    shares, averaged = data.reward_constituents([first, second, missing], root)
+    assert averaged == [0, 1]
+    a, b = (data.reward_constituents([c], root)[0] for c in (first, second))
+    both = a.index.intersection(b.index)
+    assert len(both) and shares.loc[both].to_numpy() == pytest.approx((a + b).loc[both] / 2)
+    assert shares.sum(axis=1).to_numpy() == pytest.approx(1.0)
 
 
 def test_group_curves_hold_each_terrains_complete_groups(smoke_store):

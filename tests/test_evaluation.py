@@ -4,6 +4,7 @@ walking notebooks against a store of smoke runs."""
 import json
 import math
 import re
+import shutil
 import time
 from concurrent.futures import ThreadPoolExecutor
 
@@ -350,8 +351,9 @@ def test_walking_records_are_kept_in_the_store_and_reused(smoke_store, monkeypat
         evaluation.WalkingTestSettings(episodes=0)
 
 
-def test_the_walking_table_tests_every_seed_so_the_claims_read_them_all(smoke_store):
-    root, config = smoke_store
+def test_the_walking_table_tests_every_seed_so_the_claims_read_them_all(smoke_store, tmp_path):
+    store, config = smoke_store
+    root = shutil.copytree(store, tmp_path / "results")  # another seed is trained into it
     second = make_run_config(2, "flat", 1, "smoke")
     train(second, root=root, progress=False)
     conditions = {

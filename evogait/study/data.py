@@ -181,11 +181,21 @@ def fig11_steps(config: RunConfig) -> int:
     return round(config.schedule.total_steps * paper.FIG11_STEPS / PROFILES["paper"].total_steps)
 
 
-def reward_constituents(config: RunConfig, root=None, bins: int = 20) -> pd.DataFrame | None:
+def reward_constituents(
+    configs: Iterable[RunConfig], root=None, bins: int = 20
+) -> tuple[pd.DataFrame | None, list[int]]:
     """Fig. 11: each weighted reward term's share of the total absolute reward, per step bin
-    of the first ``fig11_steps`` steps."""
-    e = run_episodes(config, root)
-    return None if e is None else _constituent_shares(e, fig11_steps(config), bins)
+    of the first ``fig11_steps`` steps, averaged over the complete runs among ``configs`` (the
+    seeds of one condition); with the seeds averaged (None and [] while none is complete)."""
+    shares, seeds = [], []
+    for config in configs:
+        e = run_episodes(config, root)
+        if e is not None:
+            shares.append(_constituent_shares(e, fig11_steps(config), bins))
+            seeds.append(config.seed)
+    if not shares:
+        return None, []
+    return pd.concat(shares).groupby(level="step").mean(), seeds
 
 
 def _constituent_shares(e: pd.DataFrame, window_steps: int, bins: int = 20) -> pd.DataFrame:

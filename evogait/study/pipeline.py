@@ -304,7 +304,6 @@ def reproduce(
     common = {
         "profile": profile,
         "seeds": ",".join(map(str, seeds)),
-        "seed": seeds[0],
         "results": _seen_from_notebooks(root),
     }
     record = root / "notebooks" / f"rendered_inputs_{profile}.json"
