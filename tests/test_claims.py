@@ -26,8 +26,13 @@ def test_claims_on_an_empty_store_are_not_yet_run(tmp_path):
     assert list(table["h_reading"]) == ["riser"] * len(paper.CLAIMS) + ["flight"] * len(flight)
     assert set(table["verdict"]) == {"not yet run"}
     columns = {"claim", "where", "paper", "ours", "profile", "seeds", "verdict", "shown_in", "key"}
-    columns |= {"h_reading", "aggregate", "interpretations"}
+    columns |= {"h_reading", "aggregate", "interpretations", "success_in_walking_test"}
     assert columns == set(table)
+    reads_success = [paper.claim(k).kind in claims.SUCCESS_KINDS for k in table["key"][:-2]]
+    assert table["success_in_walking_test"].notna().tolist()[:-2] == reads_success
+    assert table.set_index("key").loc["group2_succeeds_complex", "success_in_walking_test"] == (
+        "not yet run"
+    )
     row = table.set_index("key").loc["observation_gain_flat"]
     assert row["shown_in"] == "figures/fig5b_quick.png;notebooks/05_training_rewards_quick.ipynb"
     assert row["interpretations"] == "8;38;40"
@@ -122,6 +127,24 @@ def test_reward_gain_on_every_terrain_is_incomplete_until_each_is_run():
 def test_success_on_every_complex_terrain(successes, verdict):
     runs = [_run(2, t, s, success=v) for t, vs in successes.items() for s, v in enumerate(vs)]
     assert _judge("group2_succeeds_complex", runs)["verdict"] == verdict
+
+
+def test_success_is_read_again_on_the_walking_test_of_each_run_tested():
+    """Trained to succeed in the training episodes, the policy falls in its walking test on
+    every complex terrain: the two readings disagree; a run not yet tested is left out."""
+    runs = [
+        _run(2, t, s, success=True, tested_success=False)
+        for t in paper.COMPLEX_TERRAINS
+        for s in range(3)
+    ]
+    runs[-1]["tested_success"] = None
+    c = paper.claim("group2_succeeds_complex")
+    study = StudyData("quick", pd.DataFrame(runs))
+    assert claims.judge(c, study)["verdict"] == "reproduced"
+    tested = claims.success_in_walking_test(c, study)
+    assert tested.startswith("contradicted (2 seeds: indicative): slope_15: 0/3 seeds succeed;")
+    assert tested.endswith("upstairs_downslope: 0/2 seeds succeed")
+    assert claims.success_in_walking_test(paper.claim("reference_gain_flat"), study) is None
 
 
 def test_a_claimed_failure_is_reproduced_by_failing():

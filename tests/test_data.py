@@ -11,7 +11,7 @@ from evogait.learn.config import make_run_config
 from evogait.learn.training import train
 from evogait.sim.rewards import RewardWeights
 from evogait.store import RunFolder, write_json, write_table
-from evogait.study import data
+from evogait.study import data, evaluation
 
 
 def test_final_window_keeps_late_uncut_episodes():
@@ -55,6 +55,21 @@ def test_fig11_shares_are_the_mean_over_the_seeds_in_the_store(smoke_store, tmp_
     both = a.index.intersection(b.index)
     assert len(both) and shares.loc[both].to_numpy() == pytest.approx((a + b).loc[both] / 2)
     assert shares.sum(axis=1).to_numpy() == pytest.approx(1.0)
+
+
+def test_success_is_read_again_on_the_runs_walking_test(smoke_store, tmp_path, monkeypatch):
+    store, config = smoke_store
+    root = shutil.copytree(store, tmp_path / "results")  # a walking test is recorded into it
+    short = evaluation.WalkingTestSettings(episodes=2, duration_s=1.0)
+    monkeypatch.setattr(evaluation, "RUN_WALKING_TEST", short)
+    assert data.tested_success(config, root) is None
+    assert data.study_data("smoke", [0], root).runs["tested_success"].isna().all()
+    record = evaluation.walking_record(config, root, short)
+    stood = 1 - record["falls"] / record["episodes"]
+    expected = stood >= data.SUCCESS_SURVIVAL and record["mean_speed_m_s"] >= 0.5 * 0.5
+    assert data.tested_success(config, root) is expected
+    assert data.study_data("smoke", [0], root).runs["tested_success"].tolist() == [expected]
+    assert data.runs_table("smoke", [0], root)["tested_success"].tolist() == [expected]
 
 
 def test_group_curves_hold_each_terrains_complete_groups(smoke_store):

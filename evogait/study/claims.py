@@ -540,17 +540,45 @@ def h_reading_claims() -> list[paper.Claim]:
     return claims
 
 
+SUCCESS_KINDS = ("success", "fails_where_ga_succeeds", "success_count_gain")
+"""The claim kinds that read a run's success, judged under both of its readings."""
+
+
+def success_in_walking_test(c: paper.Claim, data: StudyData) -> str | None:
+    """For a claim that reads success: its verdict and findings with success read on each
+    run's walking test (``StudyData.with_tested_success``) instead of its training episodes;
+    None for the other claims."""
+    if c.kind not in SUCCESS_KINDS:
+        return None
+    row = judge(c, data.with_tested_success())
+    return f"{row['verdict']}: {row['ours']}" if row["ours"] else row["verdict"]
+
+
 def claims_table(profile: str, seeds: Iterable[int], root=None) -> pd.DataFrame:
     """One row per claim of ``paper.CLAIMS``, judged on the store's runs of ``seeds``, then a
-    row per stairs claim judged on the runs that read h as a flight's rise (``h_reading``)."""
+    row per stairs claim judged on the runs that read h as a flight's rise (``h_reading``).
+    A claim that reads success is also judged with success read on the walking test
+    (``success_in_walking_test``)."""
     data = study_data(profile, seeds, root)
     flight = data.of_h_reading("flight")
     beside = aggregate_notes(aggregates(data))
     rows = [
-        {**judge(c, data), "h_reading": DEFAULT_H_READING, "aggregate": beside.get(c.key)}
+        {
+            **judge(c, data),
+            "h_reading": DEFAULT_H_READING,
+            "aggregate": beside.get(c.key),
+            "success_in_walking_test": success_in_walking_test(c, data),
+        }
         for c in paper.CLAIMS
     ]
-    rows += [{**judge(c, flight), "h_reading": "flight"} for c in h_reading_claims()]
+    rows += [
+        {
+            **judge(c, flight),
+            "h_reading": "flight",
+            "success_in_walking_test": success_in_walking_test(c, flight),
+        }
+        for c in h_reading_claims()
+    ]
     return pd.DataFrame(rows)
 
 

@@ -40,7 +40,9 @@ SUCCESS_SURVIVAL = 0.8
 
 SUCCESS_SPEED_FRACTION = 0.5
 """A run succeeds when ``SUCCESS_SURVIVAL`` of its final-window episodes reach the time limit
-at a mean speed of at least ``SUCCESS_SPEED_FRACTION`` of V_d."""
+at a mean speed of at least ``SUCCESS_SPEED_FRACTION`` of V_d (interpretation 39). The same rule
+read on the run's deterministic walking test instead (``tested_success``) is the claims'
+second reading: the training episodes sample SAC's actions, the test takes their mean."""
 
 
 def run_episodes(config: RunConfig, root=None) -> pd.DataFrame | None:
@@ -82,14 +84,34 @@ def mean_final_reward(
     return float(np.mean(values)) if values else None
 
 
-def _success(episodes: pd.DataFrame, config: RunConfig) -> bool:
-    w = final_window(episodes, config.schedule.total_steps)
-    survived = np.mean(w["termination_reason"] == "timeout")
-    speed = w["mean_speed_m_s"].mean()
+def _succeeds(survived: float, speed_m_s: float, config: RunConfig) -> bool:
+    """The success rule: a share ``survived`` of the episodes lasting, at a mean speed."""
     return bool(
         survived >= SUCCESS_SURVIVAL
-        and speed >= SUCCESS_SPEED_FRACTION * config.env.desired_speed_m_s
+        and speed_m_s >= SUCCESS_SPEED_FRACTION * config.env.desired_speed_m_s
     )
+
+
+def _success(episodes: pd.DataFrame, config: RunConfig) -> bool:
+    """Success read on the final window's training episodes."""
+    w = final_window(episodes, config.schedule.total_steps)
+    survived = np.mean(w["termination_reason"] == "timeout")
+    return _succeeds(float(survived), float(w["mean_speed_m_s"].mean()), config)
+
+
+def tested_success(config: RunConfig, root=None) -> bool | None:
+    """Success read on the run's walking test (``evaluation.RUN_WALKING_TEST``, the policy's
+    mean action): the episodes without a fall lasting, at the test's mean speed; None while
+    the run has no such record."""
+    from evogait.study.evaluation import RUN_WALKING_TEST, walking_record
+
+    record = walking_record(config, root, RUN_WALKING_TEST, compute=False)
+    return None if record is None else _success_in_test(record, config)
+
+
+def _success_in_test(record: dict[str, Any], config: RunConfig) -> bool:
+    survived = 1 - record["falls"] / record["episodes"]
+    return _succeeds(survived, record["mean_speed_m_s"], config)
 
 
 def succeeded(config: RunConfig, root=None) -> bool | None:
@@ -242,6 +264,7 @@ RUN_COLUMNS = (
     "final_reward",
     "reward_ceiling",
     "success",
+    "tested_success",
     "final_fitness",
     "fitness_ceiling",
     "early_largest",
@@ -289,6 +312,13 @@ class StudyData:
             elif "h_reading" not in table:
                 setattr(self, name, table.assign(h_reading=DEFAULT_H_READING))
 
+    def with_tested_success(self) -> StudyData:
+        """The runs with success read on their walking test (``tested_success``) in place of
+        their training episodes; a run not yet tested is left out."""
+        tested = self.runs[self.runs.get("tested_success", pd.Series(dtype=object)).notna()]
+        runs = tested.assign(success=tested["tested_success"].astype(bool))
+        return StudyData(self.profile, runs, self.walks, self.parallel)
+
     def of_h_reading(self, reading: str) -> StudyData:
         """The runs and walks of one h reading only, labelled as the default reading, so that
         the judges (which select the default) judge that reading's runs."""
@@ -318,6 +348,7 @@ def _run_row(config: RunConfig, root) -> dict[str, Any] | None:
         "final_reward": _final_reward(episodes, config),
         "reward_ceiling": reward_ceiling(config),
         "success": _success(episodes, config),
+        "tested_success": tested_success(config, root),
         "final_fitness": final_fitness(folder),
         "fitness_ceiling": None if fitness_steps is None else reward_ceiling(config, fitness_steps),
         "early_largest": None if shares.empty else shares.iloc[0].idxmax(),
@@ -376,7 +407,8 @@ def runs_table(profile: str, seeds: Iterable[int], root=None) -> pd.DataFrame:
     """One row per complete run of the study grid, in the grid's order: what it is; the commits
     and machines of its training sessions and its wall time; its final reward (of the reward
     ceiling) and success; and its walking test of ``evaluation.RUN_WALKING_TEST`` where
-    recorded (falls, mean speed, distance range, power and the risers and slopes passed)."""
+    recorded (falls, mean speed, distance range, power, the risers and slopes passed, and the
+    success read on it)."""
     from evogait.study.evaluation import RUN_WALKING_TEST, walking_record
 
     rows = []
@@ -413,6 +445,7 @@ def runs_table(profile: str, seeds: Iterable[int], root=None) -> pd.DataFrame:
                 distance_m=f"{walked['distance_m'].min():.2f}–{walked['distance_m'].max():.2f}",
                 mean_power_w=record["mean_power_w"],
                 **{k: float(walked[k].mean()) for k in FEATURE_COUNTS if k in walked},
+                tested_success=_success_in_test(record, config),
             )
         rows.append(entry)
     return (pd.DataFrame(rows) if rows else pd.DataFrame(columns=RUNS_TABLE_COLUMNS)).round(3)
