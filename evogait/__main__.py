@@ -254,6 +254,8 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"{row.verdict:<40} {row.claim} ({row.where})")
                 if isinstance(row.ours, str):
                     print(f"{'':<40}   ours: {row.ours}")
+                    if isinstance(tested := row.success_in_walking_test, str):
+                        print(f"{'':<40}   success read on the walking test: {tested}")
         elif args.command == "report":
             from evogait.study.report import build_report
 
