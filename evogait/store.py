@@ -457,5 +457,5 @@ def markdown_table(table: pd.DataFrame) -> str:
 
 def write_report_table(folder: Path, stem: str, table: pd.DataFrame) -> None:
     """A table of the study as ``<stem>.csv`` and ``<stem>.md`` in ``folder``, atomically."""
-    write_table(folder / f"{stem}.csv", table.to_dict("records"))
+    atomic_write(folder / f"{stem}.csv", lambda p: table.to_csv(p, index=False))  # dtypes kept
     atomic_write(folder / f"{stem}.md", lambda p: p.write_text(markdown_table(table)))

@@ -27,7 +27,7 @@ from evogait.sim.measures import (
 )
 from evogait.sim.robot import GO1
 from evogait.sim.terrain import get_terrain
-from evogait.store import CorruptRunError, RunFolder
+from evogait.store import CorruptRunError, RunFolder, write_report_table
 from evogait.study import claims, evaluation
 from evogait.study.data import study_data
 from evogait.study.evaluation import evaluate_run, record_video, walking_test
@@ -376,6 +376,15 @@ def test_the_walking_table_tests_every_seed_so_the_claims_read_them_all(smoke_st
         paper.claim("speed_tracking"), study_data("smoke", [0, 1], root)
     )
     assert [(p.label, p.seeds) for p in speed if p.outcome is not None] == [("0.5 m/s", 2)]
+
+
+def test_a_walking_table_is_written_with_its_counts_as_integers(tmp_path):
+    tested = {"run_id": "r", "episodes": 10, "duration_s": 6.0, "pushes": False, "falls": 2}
+    tested |= {"mean_speed_m_s": 0.5, "mean_power_w": 100.0, "mean_wsm_m": 0.03}
+    table = evaluation.walking_summary({"tested": {**tested, "per_episode": [{}]}, "not": None})
+    write_report_table(tmp_path, "walking", table)
+    lines = (tmp_path / "walking.csv").read_text().splitlines()
+    assert lines[1].split(",")[3] == "2" and lines[2].split(",")[1:4] == ["not yet run", "", ""]
 
 
 def test_two_callers_wanting_one_walking_test_at_once_run_it_once(smoke_store, monkeypatch):
