@@ -4,6 +4,7 @@ Fig. 5's curves per group and terrain."""
 import shutil
 from dataclasses import replace
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -70,6 +71,27 @@ def test_success_is_read_again_on_the_runs_walking_test(smoke_store, tmp_path, m
     assert data.tested_success(config, root) is expected
     assert data.study_data("smoke", [0], root).runs["tested_success"].tolist() == [expected]
     assert data.runs_table("smoke", [0], root)["tested_success"].tolist() == [expected]
+
+
+def test_action_readings_set_the_final_window_beside_sampled_and_mean_actions(
+    smoke_store, tmp_path
+):
+    store, config = smoke_store  # group 2 on flat ground, seed 0: the one run of the table
+    root = shutil.copytree(store, tmp_path / "results")
+    readings = data.action_readings("smoke", [0, 1], root)
+    assert list(readings["run_id"]) == [config.run_id]
+    window = data.final_window(data.run_episodes(config, root), config.schedule.total_steps)
+    row = readings.iloc[0]
+    assert row["training_m"] == pytest.approx(window["distance_m"].mean(), abs=1e-3)
+    for test, column in (
+        (evaluation.SAMPLED_ACTION_TEST, "sampled_m"),
+        (evaluation.MEAN_ACTION_TEST, "mean_action_m"),
+    ):
+        record = evaluation.walking_record(config, root, test, compute=False)  # recorded
+        distances = [e["distance_m"] for e in record["per_episode"]]
+        assert record["duration_s"] == 10.0
+        assert row[column] == pytest.approx(np.mean(distances), abs=1e-3)
+    assert row["success"] == data.succeeded(config, root) and pd.isna(row["tested_success"])
 
 
 def test_group_curves_hold_each_terrains_complete_groups(smoke_store):

@@ -10,6 +10,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import pytest
+import torch
 from PIL import Image
 
 from evogait import paper
@@ -385,6 +386,22 @@ def test_a_walking_table_is_written_with_its_counts_as_integers(tmp_path):
     write_report_table(tmp_path, "walking", table)
     lines = (tmp_path / "walking.csv").read_text().splitlines()
     assert lines[1].split(",")[3] == "2" and lines[2].split(",")[1:4] == ["not yet run", "", ""]
+
+
+def test_a_test_with_sampled_actions_is_seeded_per_episode(smoke_store, tmp_path):
+    store, config = smoke_store
+    root = shutil.copytree(store, tmp_path / "results")
+    sampled = evaluation.WalkingTestSettings(2, 0.4, sampled_actions=True)
+    assert sampled.name(config) == "test-e2-d0.4s-pushes_off-sampled"
+    torch.manual_seed(1)
+    once = evaluation.walking_test(config, root, 2, 0.4, sampled_actions=True)
+    torch.manual_seed(2)  # whatever torch's generator holds before
+    again = evaluation.walking_test(config, root, 2, 0.4, sampled_actions=True)
+    mean = evaluation.walking_test(config, root, 2, 0.4)
+    assert once["per_episode"] == again["per_episode"] and once["sampled_actions"]
+    assert once["per_episode"] != mean["per_episode"] and "sampled_actions" not in mean
+    record = evaluation.walking_record(config, root, sampled)
+    assert record["per_episode"] == once["per_episode"]
 
 
 def test_two_callers_wanting_one_walking_test_at_once_run_it_once(smoke_store, monkeypatch):

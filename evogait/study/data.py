@@ -387,6 +387,47 @@ def study_data(profile: str, seeds: Iterable[int], root=None) -> StudyData:
     )
 
 
+def action_readings(profile: str, seeds: Iterable[int], root=None) -> pd.DataFrame:
+    """What the final window's training episodes measure of a policy: for each complete run of
+    groups 1 and 2 on the Fig. 5 terrains, the mean distance of its final-window episodes beside
+    that of 5 test episodes of a training episode's length with its actions sampled as in
+    training (``evaluation.SAMPLED_ACTION_TEST``) and with their mean (``MEAN_ACTION_TEST``),
+    each test run and recorded when missing; and its success under both readings."""
+    from evogait.study.evaluation import MEAN_ACTION_TEST, SAMPLED_ACTION_TEST, walking_record
+
+    rows = []
+    for seed in seeds:
+        for group in (1, 2):
+            for terrain in paper.FIG5_TERRAINS:
+                config = make_run_config(group, terrain, seed, profile)
+                episodes = run_episodes(config, root)
+                if episodes is None:
+                    continue
+                window = final_window(episodes, config.schedule.total_steps)
+                tests = {
+                    name: pd.DataFrame(walking_record(config, root, test)["per_episode"])
+                    for name, test in (("sampled", SAMPLED_ACTION_TEST), ("mean", MEAN_ACTION_TEST))
+                }
+                rows.append(
+                    {
+                        "run_id": config.run_id,
+                        "group": group,
+                        "terrain": terrain,
+                        "seed": seed,
+                        "training_m": window["distance_m"].mean(),
+                        "sampled_m": tests["sampled"]["distance_m"].mean(),
+                        "mean_action_m": tests["mean"]["distance_m"].mean(),
+                        "sampled_falls": int(tests["sampled"]["fell"].sum()),
+                        "mean_action_falls": int(tests["mean"]["fell"].sum()),
+                        "success": _success(episodes, config),
+                        "tested_success": tested_success(config, root),
+                    }
+                )
+    columns = ["run_id", "group", "terrain", "seed", "training_m", "sampled_m", "mean_action_m"]
+    columns += ["sampled_falls", "mean_action_falls", "success", "tested_success"]
+    return pd.DataFrame(rows, columns=columns).round(3)
+
+
 RUNS_TABLE_COLUMNS = (
     "run_id",
     "group",

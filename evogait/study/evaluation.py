@@ -148,6 +148,18 @@ class ZeroResidual:
         return np.zeros(NUM_JOINTS, dtype=np.float32), None
 
 
+class SampledActions:
+    """A run's policy acting as in training: each action drawn from SAC's squashed Gaussian
+    (``predict(deterministic=False)``) instead of its mean; the draws follow torch's global
+    generator, which ``walking_test`` seeds per episode."""
+
+    def __init__(self, model):
+        self.model = model
+
+    def predict(self, obs, deterministic: bool = True) -> tuple[np.ndarray, None]:
+        return self.model.predict(obs, deterministic=False)
+
+
 TRACE_KEYS = (
     "time_s",
     "base_position_m",
@@ -222,21 +234,28 @@ def walking_test(
     pushes: bool | None = None,
     conditions: Mapping[str, Any] | None = None,
     first_seed: int = 0,
+    sampled_actions: bool = False,
 ) -> dict[str, Any]:
     """The criterion for "it walks": deterministic policy episodes of ``duration_s`` at the
     run's desired speed, each from a differently perturbed standing pose (episode ``i`` uses
     seed ``first_seed + i``, so two runs tested alike meet the same pushes); falls, speed, mean
     power (Eq. (12)) and mean WSM. ``pushes`` (None: the run's own setting) switches §4.6's
     pushes; ``conditions`` change the environment (``EnvConfig.varied``: a terrain, a joint
-    noise, a ``Variation``) for a test outside the training conditions."""
+    noise, a ``Variation``) for a test outside the training conditions. With
+    ``sampled_actions`` the policy samples its actions as in training (``SampledActions``;
+    episode ``i``'s draws seeded by its seed, whatever torch's generator held before, which is
+    restored after each episode)."""
     model, reference = load_policy(config, root)
     steps = round(duration_s / config.env.control_period_s)
     env_config = _test_env_config(config, pushes, conditions)
     terrain = env_config.terrain_profile()
-    measures = [
-        walking_measures(rollout(model, reference, env_config, steps, seed=seed), terrain)
-        for seed in range(first_seed, first_seed + episodes)
-    ]
+    measures = []
+    for seed in range(first_seed, first_seed + episodes):
+        with torch.random.fork_rng():
+            torch.manual_seed(seed)
+            actor = SampledActions(model) if sampled_actions else model
+            trace = rollout(actor, reference, env_config, steps, seed=seed)
+        measures.append(walking_measures(trace, terrain))
     speeds = [m["average_speed_m_s"] for m in measures]
     per_episode = (
         "distance_m",
@@ -258,6 +277,7 @@ def walking_test(
             if conditions or first_seed
             else {}
         ),
+        **({"sampled_actions": True} if sampled_actions else {}),
         "falls": sum(m["fell"] for m in measures),
         "mean_speed_m_s": float(np.mean(speeds)),
         "speeds_m_s": [round(s, 3) for s in speeds],
@@ -299,6 +319,8 @@ class WalkingTestSettings:
     (``EnvConfig.varied``); none for §4.6's tests."""
     first_seed: int = 0
     """Seed of the first episode (the others follow it)."""
+    sampled_actions: bool = False
+    """The policy's actions sampled as in training (``SampledActions``) instead of its mean."""
 
     def __post_init__(self) -> None:
         if self.episodes < 1 or not self.duration_s > 0:
@@ -313,6 +335,7 @@ class WalkingTestSettings:
         and a digest of the conditions and first seed when the test has any."""
         pushes = config.env.pushes if self.pushes is None else self.pushes
         stem = f"test-e{self.episodes}-d{self.duration_s:g}s-{_pushes_tag(pushes)}"
+        stem += "-sampled" if self.sampled_actions else ""
         if not self.conditions and self.first_seed == 0:
             return stem
         blob = json.dumps([sorted(self.conditions), self.first_seed]).encode()
@@ -323,6 +346,12 @@ STUDY_WALKING_TEST = WalkingTestSettings(10, paper.WALKING_WINDOW_S)
 """The walking test the claims are judged on: 10 episodes over §4.6's 6 s window."""
 STUDY_PUSH_TEST = replace(STUDY_WALKING_TEST, pushes=True)
 """The same with pushes, met alike by the policies trained with and without them."""
+TRAINING_EPISODE_S = EnvConfig().episode_steps * EnvConfig().control_period_s
+"""A training episode's length (500 control steps of 0.02 s), the span of the action tests."""
+MEAN_ACTION_TEST = WalkingTestSettings(5, TRAINING_EPISODE_S)
+SAMPLED_ACTION_TEST = replace(MEAN_ACTION_TEST, sampled_actions=True)
+"""The same episodes with the actions sampled as in training: beside ``MEAN_ACTION_TEST``, what
+the final window's training episodes measure of a policy (``action_readings``)."""
 RUN_WALKING_TEST = WalkingTestSettings()
 """The test each complete run gets before it is committed (``python -m evogait evaluate
 --record``): 10 episodes of 20 s, time to meet the terrain's features again and again."""
@@ -375,6 +404,7 @@ def walking_record(
             settings.pushes,
             dict(settings.conditions),
             settings.first_seed,
+            settings.sampled_actions,
         )
         record["policy_sha256"] = digest
         record["terrain_sha256"] = made_on
