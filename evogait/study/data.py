@@ -15,6 +15,7 @@ Definitions used throughout (also in docs/interpretations.md):
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -315,7 +316,7 @@ class StudyData:
     def with_tested_success(self) -> StudyData:
         """The runs with success read on their walking test (``tested_success``) in place of
         their training episodes; a run not yet tested is left out."""
-        tested = self.runs[self.runs.get("tested_success", pd.Series(dtype=object)).notna()]
+        tested = self.runs.dropna(subset=["tested_success"])
         runs = tested.assign(success=tested["tested_success"].astype(bool))
         return StudyData(self.profile, runs, self.walks, self.parallel)
 
@@ -396,33 +397,31 @@ def action_readings(profile: str, seeds: Iterable[int], root=None) -> pd.DataFra
     from evogait.study.evaluation import MEAN_ACTION_TEST, SAMPLED_ACTION_TEST, walking_record
 
     rows = []
-    for seed in seeds:
-        for group in (1, 2):
-            for terrain in paper.FIG5_TERRAINS:
-                config = make_run_config(group, terrain, seed, profile)
-                episodes = run_episodes(config, root)
-                if episodes is None:
-                    continue
-                window = final_window(episodes, config.schedule.total_steps)
-                tests = {
-                    name: pd.DataFrame(walking_record(config, root, test)["per_episode"])
-                    for name, test in (("sampled", SAMPLED_ACTION_TEST), ("mean", MEAN_ACTION_TEST))
-                }
-                rows.append(
-                    {
-                        "run_id": config.run_id,
-                        "group": group,
-                        "terrain": terrain,
-                        "seed": seed,
-                        "training_m": window["distance_m"].mean(),
-                        "sampled_m": tests["sampled"]["distance_m"].mean(),
-                        "mean_action_m": tests["mean"]["distance_m"].mean(),
-                        "sampled_falls": int(tests["sampled"]["fell"].sum()),
-                        "mean_action_falls": int(tests["mean"]["fell"].sum()),
-                        "success": _success(episodes, config),
-                        "tested_success": tested_success(config, root),
-                    }
-                )
+    for seed, group, terrain in itertools.product(seeds, (1, 2), paper.FIG5_TERRAINS):
+        config = make_run_config(group, terrain, seed, profile)
+        episodes = run_episodes(config, root)
+        if episodes is None:
+            continue
+        window = final_window(episodes, config.schedule.total_steps)
+        sampled, mean = (
+            pd.DataFrame(walking_record(config, root, test)["per_episode"])
+            for test in (SAMPLED_ACTION_TEST, MEAN_ACTION_TEST)
+        )
+        rows.append(
+            {
+                "run_id": config.run_id,
+                "group": group,
+                "terrain": terrain,
+                "seed": seed,
+                "training_m": window["distance_m"].mean(),
+                "sampled_m": sampled["distance_m"].mean(),
+                "mean_action_m": mean["distance_m"].mean(),
+                "sampled_falls": int(sampled["fell"].sum()),
+                "mean_action_falls": int(mean["fell"].sum()),
+                "success": _success(episodes, config),
+                "tested_success": tested_success(config, root),
+            }
+        )
     columns = ["run_id", "group", "terrain", "seed", "training_m", "sampled_m", "mean_action_m"]
     columns += ["sampled_falls", "mean_action_falls", "success", "tested_success"]
     return pd.DataFrame(rows, columns=columns).round(3)

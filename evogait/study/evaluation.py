@@ -14,7 +14,7 @@ import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal, overload
 
 import numpy as np
 import pandas as pd
@@ -249,11 +249,11 @@ def walking_test(
     steps = round(duration_s / config.env.control_period_s)
     env_config = _test_env_config(config, pushes, conditions)
     terrain = env_config.terrain_profile()
+    actor = SampledActions(model) if sampled_actions else model
     measures = []
     for seed in range(first_seed, first_seed + episodes):
         with torch.random.fork_rng():
             torch.manual_seed(seed)
-            actor = SampledActions(model) if sampled_actions else model
             trace = rollout(actor, reference, env_config, steps, seed=seed)
         measures.append(walking_measures(trace, terrain))
     speeds = [m["average_speed_m_s"] for m in measures]
@@ -368,6 +368,17 @@ def _policy_digest(config: RunConfig, root=None) -> str:
     return _complete_run(config, root).policy_sha256()
 
 
+@overload
+def walking_record(
+    config: RunConfig,
+    root=None,
+    settings: WalkingTestSettings = ...,
+    compute: Literal[True] = ...,
+) -> dict[str, Any]: ...
+@overload
+def walking_record(
+    config: RunConfig, root=None, settings: WalkingTestSettings = ..., *, compute: bool
+) -> dict[str, Any] | None: ...
 def walking_record(
     config: RunConfig,
     root=None,
