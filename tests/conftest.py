@@ -55,6 +55,23 @@ def smoke_store(_trained_smoke_store, tmp_path_factory):
     return root, config
 
 
+@pytest.fixture(scope="session")
+def _trained_two_seed_store(_trained_smoke_store, tmp_path_factory):
+    trained, first = _trained_smoke_store
+    root = shutil.copytree(trained, tmp_path_factory.mktemp("two_seeds") / "results")
+    second = make_run_config(2, "flat", 1, "smoke")
+    train(second, root=root, progress=False)
+    return root, first, second
+
+
+@pytest.fixture
+def two_seed_store(_trained_two_seed_store, tmp_path):
+    """(store root, seed 0's config, seed 1's config) of complete smoke runs of group 2 on flat
+    ground: the store of ``smoke_store`` with seed 1 trained beside, copied afresh per test."""
+    trained, first, second = _trained_two_seed_store
+    return shutil.copytree(trained, tmp_path / "results"), first, second
+
+
 @pytest.fixture
 def riser_trace() -> dict[str, np.ndarray]:
     """Front feet over up-downstairs' first riser (0.5 m, 0.15 m), hind feet short of it."""

@@ -9,7 +9,6 @@ import pandas as pd
 import pytest
 
 from evogait.learn.config import make_run_config
-from evogait.learn.training import train
 from evogait.sim.rewards import RewardWeights
 from evogait.store import RunFolder, write_json, write_table
 from evogait.study import data, evaluation
@@ -44,12 +43,10 @@ def test_fig11_reads_the_first_fifth_of_the_steps():
     assert shares.loc[22_500].to_dict() == {"velocity": 0.5, "unexpected_contact": 0.5}
 
 
-def test_fig11_shares_are_the_mean_over_the_seeds_in_the_store(smoke_store, tmp_path):
-    store, first = smoke_store  # seed 0 complete
-    root = shutil.copytree(store, tmp_path / "results")  # another seed is trained into it
-    second, missing = (make_run_config(2, "flat", s, "smoke") for s in (1, 2))
+def test_fig11_shares_are_the_mean_over_the_seeds_in_the_store(two_seed_store):
+    root, first, second = two_seed_store
+    missing = make_run_config(2, "flat", 2, "smoke")
     assert data.reward_constituents([missing], root) == (None, [])
-    train(second, root=root, progress=False)
     shares, averaged = data.reward_constituents([first, second, missing], root)
     assert averaged == [0, 1]
     a, b = (data.reward_constituents([c], root)[0] for c in (first, second))

@@ -352,11 +352,8 @@ def test_walking_records_are_kept_in_the_store_and_reused(smoke_store, monkeypat
         evaluation.WalkingTestSettings(episodes=0)
 
 
-def test_the_walking_table_tests_every_seed_so_the_claims_read_them_all(smoke_store, tmp_path):
-    store, config = smoke_store
-    root = shutil.copytree(store, tmp_path / "results")  # another seed is trained into it
-    second = make_run_config(2, "flat", 1, "smoke")
-    train(second, root=root, progress=False)
+def test_the_walking_table_tests_every_seed_so_the_claims_read_them_all(two_seed_store):
+    root, config, second = two_seed_store
     conditions = {
         "0.5 m/s": {"group": 2, "terrain": "flat"},
         "1.5 m/s": {"group": 2, "terrain": "flat", "desired_speed_m_s": 1.5},
