@@ -508,4 +508,7 @@ def test_aggregates_over_the_fig5_terrains_from_a_runs_table():
     assert table.loc[("P(improvement)", "2 over 1"), "value"] == 1.0
     assert table.loc[("P(improvement)", "5 over 0"), "seeds"] == 3
     notes = claims.aggregate_notes(claims.aggregates(data))
-    assert notes["reference_gain_everywhere"].startswith("P(group 2 > group 1) = 1.00")
+    assert notes["reference_gain_everywhere"].startswith("P(group 2 > group 1) = 1.00 [1.00, 1.00]")
+    two_seeds = StudyData("quick", data.runs[data.runs["seed"] < 2])
+    note = claims.aggregate_notes(claims.aggregates(two_seeds))["reference_gain_everywhere"]
+    assert "(no interval below 3 seeds)" in note and "nan" not in note

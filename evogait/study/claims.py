@@ -19,6 +19,7 @@ from evogait.sim.terrain import DEFAULT_H_READING, get_terrain
 from evogait.study.data import StudyData, study_data
 from evogait.study.experiments import H_READING_TERRAINS
 from evogait.study.stats import (
+    MIN_SEEDS,
     Part,
     compare,
     interquartile_mean,
@@ -595,9 +596,14 @@ def aggregate_notes(table: pd.DataFrame) -> dict[str, str]:
         if not poi["seeds"]:
             continue
         iqm_new, iqm_old = (indexed.loc[("IQM", str(g)), "value"] for g in (new, old))
+        interval = (
+            f"[{poi['low']:.2f}, {poi['high']:.2f}]"
+            if np.isfinite(poi["low"])
+            else f"(no interval below {MIN_SEEDS} seeds)"
+        )
         notes[key] = (
-            f"P(group {new} > group {old}) = {poi['value']:.2f} "
-            f"[{poi['low']:.2f}, {poi['high']:.2f}]; IQM {iqm_new:.2f} vs {iqm_old:.2f} "
+            f"P(group {new} > group {old}) = {poi['value']:.2f} {interval}; "
+            f"IQM {iqm_new:.2f} vs {iqm_old:.2f} "
             f"of the ceiling ({int(poi['seeds'])} seeds × {len(FIG5_TERRAINS)} terrains)"
         )
     return notes
