@@ -53,6 +53,11 @@ def test_reproduce_trains_through_papermill_then_skips(tmp_path, capsys):
     reproduce("smoke", (0,), tmp_path, only=[config.run_id], analysis=False)
     assert "complete, skipped" in capsys.readouterr().out
     assert folder.file(RunFolder.SUMMARY).stat().st_mtime_ns == stamp  # no training
+    (tmp_path / "notebooks" / "runs" / f"{config.run_id}.ipynb").unlink()
+    # a complete run copied in without its notebook is rendered, and its seconds, not a
+    # training's, stay out of the estimate of the time left
+    assert pipeline.train_run(config, tmp_path) == ("rendered", None)
+    assert folder.file(RunFolder.SUMMARY).stat().st_mtime_ns == stamp
 
 
 def test_the_notebooks_rendered_alone_come_last_and_claims_last_of_all():

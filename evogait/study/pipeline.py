@@ -150,8 +150,9 @@ def _select(grid: list[RunConfig], only: Iterable[str]) -> list[RunConfig]:
 
 
 class _Progress:
-    """One line per run that starts or ends, with the elapsed time and, once runs have ended,
-    an estimate of the time left (mean time of a trained run × runs left ÷ workers)."""
+    """One line per run that starts or ends, with the elapsed time and, once runs trained from
+    their first step have ended, an estimate of the time left (their mean time × runs left ÷
+    workers; a run only rendered or resumed says nothing of a whole run's time)."""
 
     def __init__(self, total: int, workers: int):
         self.total, self.workers = total, workers
@@ -194,8 +195,8 @@ def train_run(config: RunConfig, root: Path, say=print) -> tuple[str, float | No
     """Train (or resume, or only render) one run of the grid through its notebook, under the
     run's training lock: papermill inherits the locked descriptor (so the lock lives as long as
     the process that trains), and the notebook's kernel borrows it. Returns the outcome
-    ("complete, skipped", "done", ``LEFT_TO_ANOTHER`` ..., or "failed: ...") and the seconds it
-    trained."""
+    ("complete, skipped", "rendered", "resumed, done", "done", ``LEFT_TO_ANOTHER`` ..., or
+    "failed: ...") and, for a run trained from its first step ("done"), the seconds it took."""
     folder = RunFolder(root, config.run_id)
     rendered = rendered_run_notebook(root, config.run_id)
     if folder.complete and rendered.exists():
@@ -225,7 +226,9 @@ def train_run(config: RunConfig, root: Path, say=print) -> tuple[str, float | No
         return f"{LEFT_TO_ANOTHER} ({e})", None
     except Exception as e:  # a run's failure must not stop the others
         return f"failed: {type(e).__name__}: {e}", None
-    return "done", time.perf_counter() - start
+    if action == "training":
+        return "done", time.perf_counter() - start
+    return ("rendered" if action == "rendering" else "resumed, done"), None
 
 
 def _train_on_ray(config: RunConfig, root: str) -> tuple[str, float | None, str]:
