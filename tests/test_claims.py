@@ -453,6 +453,13 @@ def test_a_parallel_measurement_whose_agents_shared_one_stream_says_so():
     assert "repeated" not in _judge("parallel_halves_time", parallel={"flat": measured})["ours"]
 
 
+def test_a_parallel_measurement_names_its_seed_where_recorded():
+    measured = {"single_s": 100.0, "parallel_s": 55.0, "agents": 2, "seeds": 1}
+    named = _judge("parallel_halves_time", parallel={"flat": {**measured, "seed": 2}})["ours"]
+    assert named.startswith("flat (seed 2): 2 agents take 0.55")
+    assert _judge("parallel_halves_time", parallel={"flat": measured})["ours"].startswith("flat: ")
+
+
 @pytest.mark.parametrize(
     ("early", "verdict"),
     [

@@ -460,8 +460,9 @@ def judge_parallel_speedup(c: paper.Claim, data: StudyData) -> list[Part]:
             else ("opposite" if ratio >= PARALLEL_NO_GAIN else "short")
         )
         single, parallel = paper.PARALLEL_WALL_TIME_H[t]
+        seed = f" (seed {m['seed']})" if "seed" in m else ""
         text = (
-            f"{t}: {m['agents']:g} agents take {ratio:.2f} of the time "
+            f"{t}{seed}: {m['agents']:g} agents take {ratio:.2f} of the time "
             f"(paper {parallel / single:.2f} with {paper.PARALLEL_AGENTS})"
         )
         projected = m.get("projected_speed_up", {}).get(str(paper.PARALLEL_AGENTS))

@@ -73,12 +73,12 @@ def measure_parallel(
     speed-up of the most agents run side by side implies (``measured_serial_fraction``); Amdahl's
     law from it gives each count's speed-up and the paper's 10 agents' (a projection).
 
-    Records the claims' input, ``tables/parallel_<profile>.json``: the most agents that this
-    machine's cores run side by side against one process, and whether all the runs trained on one
-    CPU model (``same_cpu``) and within one boot (``one_boot``): a run resumed in a later session,
-    or the terrain's runs trained in two, are timed on machines whose speeds need not agree; and
-    whether every team's agents collected experience of their own (``independent_agents``,
-    ``agents_repeat_agent_0``)."""
+    Records the claims' input, ``tables/parallel_<profile>.json``: the seed, the most agents that
+    this machine's cores run side by side against one process, and whether all the runs trained on
+    one CPU model (``same_cpu``) and within one boot (``one_boot``): a run resumed in a later
+    session, or the terrain's runs trained in two, are timed on machines whose speeds need not
+    agree; and whether every team's agents collected experience of their own
+    (``independent_agents``, ``agents_repeat_agent_0``)."""
     store = parallel_store(profile, root)
     rows = []
     agents = agents or measured_agent_counts()
@@ -116,6 +116,7 @@ def measure_parallel(
     table["rest_efficiency"] = rest.loc[1] / (table.index * rest)
     measured: dict[str, Any] = {
         "single_s": float(single["wall_time_s"]),
+        "seed": seed,
         "seeds": 1,
         "same_cpu": len(cpus) == 1,
         "one_boot": one_boot(sessions),
