@@ -18,18 +18,20 @@ def test_claims_on_an_empty_store_are_not_yet_run(tmp_path):
     table = claims.claims_table("quick", [0], tmp_path)
     flight = claims.h_reading_claims()
     assert len(table) == len(paper.CLAIMS) + len(flight)
-    assert {c.key for c in flight} == {
-        "reference_gain_everywhere_hflight",
-        "group2_succeeds_complex_hflight",
+    terrains = {c.key: c.terrains for c in flight}
+    assert terrains == {
+        "reference_gain_everywhere_hflight": paper.UPSTAIRS_TERRAINS,
+        "group2_succeeds_complex_hflight": paper.UPSTAIRS_TERRAINS,
+        "upstairs_costliest_hflight": ("flat", "slope_15", "slope_20", *paper.UPSTAIRS_TERRAINS),
     }
-    assert all(c.terrains == paper.UPSTAIRS_TERRAINS for c in flight)
     assert list(table["h_reading"]) == ["riser"] * len(paper.CLAIMS) + ["flight"] * len(flight)
     assert set(table["verdict"]) == {"not yet run"}
     columns = {"claim", "where", "paper", "ours", "profile", "seeds", "verdict", "shown_in", "key"}
     columns |= {"h_reading", "aggregate", "interpretations", "success_in_walking_test"}
     assert columns == set(table)
-    reads_success = [paper.claim(k).kind in claims.SUCCESS_KINDS for k in table["key"][:-2]]
-    assert table["success_in_walking_test"].notna().tolist()[:-2] == reads_success
+    riser = slice(len(paper.CLAIMS))
+    reads_success = [paper.claim(k).kind in claims.SUCCESS_KINDS for k in table["key"][riser]]
+    assert table["success_in_walking_test"].notna().tolist()[riser] == reads_success
     assert table.set_index("key").loc["group2_succeeds_complex", "success_in_walking_test"] == (
         "not yet run"
     )
@@ -406,6 +408,32 @@ def test_upstairs_costliest_waits_for_every_terrain():
     row = _judge("upstairs_costliest", walks=walks)
     assert row["verdict"] == "incomplete: 2 of 2 parts not yet run"
     assert "1 of 7 terrains not yet tested" in row["ours"]
+
+
+def test_upstairs_costliest_under_the_flight_reading_meets_flat_ground_and_the_slopes():
+    """Under h read as a flight's rise the stairs' walks are set against those of the terrains
+    h does not shape, trained under either reading; the terrains h shapes but the study trains
+    under the riser reading only (up-downslope here, the costliest) stay out."""
+    riser = [
+        {**w, "h_reading": "riser"}
+        for w in _terrain_walks({"up_downslope": 900}, {"up_downslope": 9.0})
+    ]
+    flight = [
+        {**w, "h_reading": "flight"}
+        for w in _terrain_walks({"up_downstairs": 300}, {"upstairs_downslope": 2.0})
+        if w["terrain"] in paper.UPSTAIRS_TERRAINS
+    ]
+    data = StudyData("quick", pd.DataFrame(), pd.DataFrame(riser + flight))
+    under_flight = {c.key: c for c in claims.h_reading_claims()}["upstairs_costliest_hflight"]
+    row = claims.judge(under_flight, data.of_h_reading("flight"))
+    assert row["verdict"] == "reproduced (1 seed: indicative)"
+    assert (
+        row["ours"].startswith("power: up_downstairs 301 vs flat")
+        and "up_downslope" not in row["ours"]
+    )
+    assert claims.judge(paper.claim("upstairs_costliest"), data)["verdict"].startswith(
+        "contradicted"
+    )
 
 
 @pytest.mark.parametrize(

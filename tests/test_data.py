@@ -168,3 +168,19 @@ def test_the_reward_ceiling_is_the_runs_own():
     weights = RewardWeights(velocity=3.0, base_motion=0.2)
     reweighted = replace(config, env=replace(config.env, reward_weights=weights))
     assert data.reward_ceiling(reweighted) == pytest.approx(500 * (3.0 * 0.5 + 0.2))
+
+
+def test_the_study_under_a_reading_adds_the_default_runs_where_h_shapes_nothing():
+    read = [
+        ("flat", "riser"),
+        ("slope_20", "riser"),
+        ("up_downslope", "riser"),
+        ("up_downstairs", "riser"),
+        ("up_downstairs", "flight"),
+    ]
+    runs = pd.DataFrame([{"group": 2, "terrain": t, "seed": 0, "h_reading": h} for t, h in read])
+    flight = data.StudyData("quick", runs).of_h_reading("flight")
+    assert list(flight.runs["terrain"]) == ["flat", "slope_20", "up_downstairs"]
+    assert set(flight.runs["h_reading"]) == {"riser"}  # labelled so the judges select them
+    assert flight.walks.empty and "h_reading" in flight.walks
+    assert len(data.StudyData("quick", runs).of_h_reading("riser").runs) == 4

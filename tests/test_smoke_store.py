@@ -16,7 +16,7 @@ from PIL import Image
 from evogait.learn.config import make_run_config
 from evogait.paper import FIG5_TERRAINS
 from evogait.study import evaluation
-from evogait.study.experiments import study_grid
+from evogait.study.experiments import H_READING_TERRAINS, study_grid
 from evogait.study.site import read_csv
 
 STORE = os.environ.get("EVOGAIT_SMOKE_STORE")
@@ -35,7 +35,8 @@ def test_the_walking_tables_have_every_condition():
     assert (walking["mean_speed_m_s"] > 0).all()
     assert walking.loc["0.5 m/s, pushes", "test"] == "10 × 6 s, pushes"
     terrains = _table("terrain_walking_smoke")
-    assert set(terrains["condition"]) == set(FIG5_TERRAINS)
+    flight = {f"{t} (h read as a flight)" for t in H_READING_TERRAINS}
+    assert set(terrains["condition"]) == set(FIG5_TERRAINS) | flight
     assert (terrains["run_id"] != "not yet run").all()
     risers = _table("riser_reach_smoke")  # groups 1, 2 on both stairs ascents, both h readings
     assert len(risers) == 16 and set(risers["test"]) == {"6 s"}

@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 
+from evogait.paper import FIG5_TERRAINS
 from evogait.sim.env import connect_direct
 from evogait.sim.terrain import (
     CATALOGUE,
@@ -16,6 +17,7 @@ from evogait.sim.terrain import (
     STEP_RISE_M,
     WIDTH_M,
     get_terrain,
+    shaped_by_h,
 )
 
 
@@ -129,3 +131,8 @@ def test_unknown_terrain_lists_catalogue():
         get_terrain("moon")
     with pytest.raises(ValueError, match="slope angle"):
         get_terrain("slope_60")
+
+
+def test_h_shapes_the_stairs_and_the_combined_terrains_only():
+    shaped = {t for t in FIG5_TERRAINS if shaped_by_h(t)}
+    assert shaped == {"up_downslope", "up_downstairs", "upslope_downstairs", "upstairs_downslope"}

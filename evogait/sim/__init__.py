@@ -10,6 +10,6 @@ __getattr__, __all__ = lazy_exports(
         "measures": ("power_w", "walking_measures", "wide_stability_margin_m"),
         "rewards": ("RewardShape", "RewardWeights", "weighted_reward_terms"),
         "robot": ("A1", "GO1", "RobotSpec", "get_robot"),
-        "terrain": ("CATALOGUE", "H_READINGS", "Terrain", "get_terrain"),
+        "terrain": ("CATALOGUE", "H_READINGS", "Terrain", "get_terrain", "shaped_by_h"),
     },
 )

@@ -24,6 +24,7 @@ import math
 import re
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import cache
 
 import numpy as np
 import numpy.typing as npt
@@ -294,3 +295,12 @@ def get_terrain(
         f"unknown terrain {name!r}; choose one of {list(CATALOGUE)} "
         "(or slope_<degrees> for any angle in (0, 45))"
     )
+
+
+@cache
+def shaped_by_h(name: str) -> bool:
+    """Whether Fig. 4's h enters the shape of the terrain called ``name`` (its stairs and
+    combined slopes): whether the readings of ``H_READINGS`` build it differently. Flat ground
+    and the plain slopes are the same terrain under every reading."""
+    first, *others = (get_terrain(name, reading) for reading in H_READINGS)
+    return any(other != first for other in others)

@@ -18,6 +18,7 @@ from evogait import paper
 from evogait.learn.config import PROFILES, RunIdParts, parse_run_id
 from evogait.sim.terrain import DEFAULT_H_READING
 from evogait.study.claims import h_reading_claims
+from evogait.study.data import read_under
 from evogait.study.experiments import study_grid
 from evogait.study.interpretations import COLUMNS, Interpretation
 from evogait.study.listing import ALL_FILES_PAGE, shown_in_links
@@ -160,15 +161,16 @@ _DEFINITIONS = {c.key: c for c in (*paper.CLAIMS, *h_reading_claims())}
 
 def _judged_on(row: ClaimRow, parts: RunIdParts) -> bool:
     """Whether a run (by its id's parts) is one of those the claim's row is judged on: its
-    profile, a group and a terrain of the claim, the row's h reading, and no other departure
-    from the Fig. 5 set-up than those the claim's kind compares (``VARIED_BY_KIND``)."""
+    profile, a group and a terrain of the claim, read under the row's h reading
+    (``data.read_under``), and no other departure from the Fig. 5 set-up than those the claim's
+    kind compares (``VARIED_BY_KIND``)."""
     c = _DEFINITIONS.get(row.key)
     return (
         c is not None
         and parts.profile == row.profile
         and parts.group in c.groups
         and parts.terrain in c.terrains
-        and parts.h_reading == row.h_reading
+        and read_under(parts.h_reading, parts.terrain, row.h_reading)
         and parts.variations() - {"h_reading"} <= VARIED_BY_KIND.get(c.kind, set())
     )
 

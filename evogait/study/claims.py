@@ -15,7 +15,7 @@ import pandas as pd
 
 from evogait import paper
 from evogait.paper import FIG5_TERRAINS
-from evogait.sim.terrain import DEFAULT_H_READING, get_terrain
+from evogait.sim.terrain import DEFAULT_H_READING, get_terrain, shaped_by_h
 from evogait.study.data import StudyData, study_data
 from evogait.study.experiments import H_READING_TERRAINS
 from evogait.study.stats import (
@@ -525,20 +525,24 @@ def judge(c: paper.Claim, data: StudyData) -> dict[str, Any]:
 
 def h_reading_claims() -> list[paper.Claim]:
     """The stairs claims judged again with h read as a flight's rise (``terrain.H_READINGS``):
-    the gain and success claims of groups 1 and 2 that include an ascent of stairs, on the
-    terrains where the study trains groups 1 and 2 under that reading only."""
+    the claims of groups 1 and 2 that include an ascent of stairs. The gain and success claims
+    are judged on the terrains where the study trains groups 1 and 2 under that reading
+    (``H_READING_TERRAINS``); the claim that compares terrains (which costs most) on those and
+    on the terrains h does not shape (``terrain.shaped_by_h``), which are the same under
+    either reading."""
     claims = []
     for c in paper.CLAIMS:
         stairs = tuple(t for t in c.terrains if t in H_READING_TERRAINS)
-        if stairs and set(c.groups) <= {1, 2} and c.kind in ("reward_gain", "success"):
-            claims.append(
-                replace(
-                    c,
-                    key=f"{c.key}_hflight",
-                    text=f"{c.text} (h read as a flight's rise)",
-                    terrains=stairs,
-                )
-            )
+        if not stairs or not set(c.groups) <= {1, 2}:
+            continue
+        if c.kind in ("reward_gain", "success"):
+            terrains, text = stairs, f"{c.text} (h read as a flight's rise)"
+        elif c.kind == "costliest_terrain":
+            terrains = tuple(t for t in c.terrains if t in stairs or not shaped_by_h(t))
+            text = f"{c.text} (h read as a flight's rise; against the terrains h does not shape)"
+        else:
+            continue
+        claims.append(replace(c, key=f"{c.key}_hflight", text=text, terrains=terrains))
     return claims
 
 

@@ -27,7 +27,7 @@ import pandas as pd
 from evogait import paper
 from evogait.learn.config import PROFILES, RunConfig, make_run_config
 from evogait.sim.measures import FEATURE_COUNTS
-from evogait.sim.terrain import DEFAULT_H_READING
+from evogait.sim.terrain import DEFAULT_H_READING, shaped_by_h
 from evogait.store import RunFolder, machine_label, read_json, results_root
 from evogait.study.experiments import study_grid
 from evogait.study.stats import mean_interval
@@ -288,6 +288,13 @@ def _run_keys(config: RunConfig) -> dict[str, Any]:
     }
 
 
+def read_under(run_reading: str, terrain: str, reading: str) -> bool:
+    """Whether a run trained under h reading ``run_reading`` on ``terrain`` belongs to the study
+    read under ``reading``: trained under it, or under the default on a terrain h does not
+    shape (``terrain.shaped_by_h``: the same terrain under every reading)."""
+    return run_reading == reading or (run_reading == DEFAULT_H_READING and not shaped_by_h(terrain))
+
+
 @dataclass
 class StudyData:
     """Everything the claims are judged on, as tables (hand-made in the tests).
@@ -321,11 +328,14 @@ class StudyData:
         return StudyData(self.profile, runs, self.walks, self.parallel)
 
     def of_h_reading(self, reading: str) -> StudyData:
-        """The runs and walks of one h reading only, labelled as the default reading, so that
-        the judges (which select the default) judge that reading's runs."""
+        """The study under one h reading (``read_under``): the runs and walks of that reading,
+        and of the default one on the terrains h does not shape, labelled as the default
+        reading so that the judges (which select the default) judge them."""
 
         def only(table: pd.DataFrame) -> pd.DataFrame:
-            kept = table[table["h_reading"] == reading]
+            pairs = zip(table["h_reading"], table["terrain"], strict=True)
+            mask = [read_under(r, t, reading) for r, t in pairs]
+            kept = table[pd.Series(mask, index=table.index, dtype=bool)]
             return kept.assign(h_reading=DEFAULT_H_READING)
 
         return StudyData(self.profile, only(self.runs), only(self.walks), {})
