@@ -9,7 +9,7 @@ import pytest
 from evogait.learn.config import make_run_config
 from evogait.store import REPO_ROOT, RunFolder
 from evogait.study import pipeline
-from evogait.study.experiments import grid_progress, study_grid
+from evogait.study.experiments import TERRAIN_READINGS, grid_progress, study_grid
 from evogait.study.pipeline import reproduce
 
 
@@ -28,6 +28,8 @@ def test_grid_covers_the_papers_comparisons():
     assert {c.h_reading for c in first} == {"riser"}
     flight = [c for c in grid if c.h_reading == "flight"]
     assert grid[28:36] == flight and {c.group for c in flight} == {1, 2}
+    pairs = {(c.terrain, c.h_reading) for c in grid[:36]}  # what the analyses enumerate
+    assert pairs == set(TERRAIN_READINGS) and len(TERRAIN_READINGS) == 7 + 2
 
 
 def test_grid_progress_lists_the_grid_in_order_with_each_runs_status(smoke_store, tmp_path):

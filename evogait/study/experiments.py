@@ -9,6 +9,7 @@ import pandas as pd
 
 from evogait.learn.config import RunConfig, make_run_config
 from evogait.paper import FIG5_TERRAINS
+from evogait.sim.terrain import DEFAULT_H_READING
 from evogait.store import list_runs
 
 UPDATE_RULE_TERRAINS = ("flat", "up_downslope")
@@ -26,6 +27,15 @@ WALKING_TERRAINS = ("flat", "upslope_downstairs")
 H_READING_TERRAINS = ("up_downstairs", "upstairs_downslope")
 """The ascents of stairs on which groups 1 and 2 are trained again with Fig. 4's h read as a
 flight's rise (``terrain.H_READINGS``)."""
+
+
+TERRAIN_READINGS = (
+    *((t, DEFAULT_H_READING) for t in FIG5_TERRAINS),
+    *((t, "flight") for t in H_READING_TERRAINS),
+)
+"""Every (terrain, h reading) on which the study trains groups 1 and 2 (``study_grid``'s first
+two blocks): each Fig. 5 terrain with h read as one riser, the ascents of stairs again with h
+read as a flight's rise."""
 
 
 def study_grid(profile: str, seeds: tuple[int, ...] = (0,)) -> list[RunConfig]:
