@@ -17,6 +17,7 @@ from evogait.learn.config import (
     SELECTION_RULES,
 )
 from evogait.sim.terrain import CATALOGUE, DEFAULT_H_READING, H_READINGS
+from evogait.study.experiments import STUDY_SEEDS
 
 
 def _bounded(kind, low, high, what):
@@ -133,7 +134,9 @@ def main(argv: list[str] | None = None) -> int:
         help="list this profile's study grid instead, in its order, with each run's status and "
         "an estimate of the training left",
     )
-    p_runs.add_argument("--seeds", type=SEED, nargs="+", default=[0, 1, 2], help="seeds of --grid")
+    p_runs.add_argument(
+        "--seeds", type=SEED, nargs="+", default=list(STUDY_SEEDS), help="seeds of --grid"
+    )
     p_runs.add_argument("--results", default=None, help="results store root (default: results/)")
     p_eval = sub.add_parser(
         "evaluate",
@@ -204,7 +207,9 @@ def main(argv: list[str] | None = None) -> int:
     p_claims.add_argument(
         "--profile", default="quick", choices=sorted(PROFILES), help="protocol size (README)"
     )
-    p_claims.add_argument("--seeds", type=SEED, nargs="+", default=[0], help="seeds judged")
+    p_claims.add_argument(
+        "--seeds", type=SEED, nargs="+", default=list(STUDY_SEEDS), help="seeds judged"
+    )
     p_claims.add_argument("--results", default=None, help="results store root (default: results/)")
     p_report = sub.add_parser(
         "report",

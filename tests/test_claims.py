@@ -115,6 +115,9 @@ def test_reward_gain_on_every_terrain_is_incomplete_until_each_is_run():
     assert _judge("reference_gain_everywhere", runs)["verdict"].startswith("incomplete: 6 of 7")
     everywhere = [r for t in FIG5_TERRAINS for r in _rewards((2, 1), t, [300] * 3, [100] * 3)]
     assert _judge("reference_gain_everywhere", everywhere)["verdict"] == "reproduced"
+    one_seed_on_flat = [r for r in everywhere if r["terrain"] != "flat" or r["seed"] == 0]
+    row = _judge("reference_gain_everywhere", one_seed_on_flat)
+    assert row["verdict"] == "reproduced (1 seed: indicative)" and row["seeds"] == 1
 
 
 @pytest.mark.parametrize(
@@ -401,6 +404,19 @@ def test_upstairs_costliest_counts_the_seeds_of_the_terrains_it_compares():
     ]
     row = _judge("upstairs_costliest", walks=walks)
     assert row["verdict"] == "reproduced (1 seed: indicative)"
+
+
+def test_upstairs_costliest_compares_the_terrains_over_the_seeds_tested_on_all():
+    walks = _terrain_walks({"up_downstairs": 300}, {"up_downstairs": 2.0})
+    walks += [  # seed 1: the 20° slope costs the most, but upstairs waits for its test
+        {**w, "seed": 1}
+        for w in _terrain_walks({"slope_20": 900}, {"slope_20": 9.0})
+        if w["terrain"] not in paper.UPSTAIRS_TERRAINS
+    ]
+    row = _judge("upstairs_costliest", walks=walks)
+    assert row["verdict"] == "reproduced (1 seed: indicative)"
+    assert row["ours"].startswith("power: up_downstairs 301 vs")
+    assert "seed 1 not yet tested on every terrain" in row["ours"]
 
 
 def test_upstairs_costliest_waits_for_every_terrain():

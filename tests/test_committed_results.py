@@ -95,3 +95,20 @@ def test_results_readme_gives_each_run_its_own_wall_time_and_final_reward(row):
     provenance = json.loads((folder / "provenance.json").read_text())
     assert _number(row["wall time"]) == round(provenance["wall_time_s"]), run_id
     assert _number(row["final reward"]) == round(final_reward(config, REPO / "results"), 1), run_id
+
+
+def test_notebook_13_reads_the_committed_parallel_measurement_back():
+    """Notebook 13 measures §4.7 at a seed of its own: a ``make reproduce`` over the grid's seeds
+    must find its committed runs complete (read back) rather than train new ones for hours."""
+    import papermill
+
+    from evogait.study.scaling import parallel_store
+
+    measured = json.loads((REPO / "results" / "tables" / "parallel_quick.json").read_text())
+    declared = papermill.inspect_notebook(str(REPO / "notebooks" / "13_parallel_training.ipynb"))
+    assert "seeds" not in declared
+    seed = int(declared["seed"]["default"])
+    assert {m["seed"] for m in measured.values()} == {seed}
+    runs = parallel_store("quick", REPO / "results") / "runs"
+    for terrain in measured:
+        assert list(runs.glob(f"g2-{terrain}-sac-s{seed}-quick-*")), terrain

@@ -9,8 +9,9 @@ import pytest
 from evogait.learn.config import make_run_config
 from evogait.store import REPO_ROOT, RunFolder
 from evogait.study import pipeline
-from evogait.study.experiments import TERRAIN_READINGS, grid_progress, study_grid
+from evogait.study.experiments import STUDY_SEEDS, TERRAIN_READINGS, grid_progress, study_grid
 from evogait.study.pipeline import reproduce
+from evogait.study.stats import MIN_SEEDS
 
 
 def test_grid_covers_the_papers_comparisons():
@@ -30,6 +31,7 @@ def test_grid_covers_the_papers_comparisons():
     assert grid[28:36] == flight and {c.group for c in flight} == {1, 2}
     pairs = {(c.terrain, c.h_reading) for c in grid[:36]}  # what the analyses enumerate
     assert pairs == set(TERRAIN_READINGS) and len(TERRAIN_READINGS) == 7 + 2
+    assert len(STUDY_SEEDS) == MIN_SEEDS  # the study's seeds give verdicts that are not indicative
 
 
 def test_grid_progress_lists_the_grid_in_order_with_each_runs_status(smoke_store, tmp_path):

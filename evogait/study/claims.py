@@ -376,14 +376,24 @@ def judge_costliest_terrain(c: paper.Claim, data: StudyData) -> list[Part]:
     """Power and WSM are largest on an upstairs terrain: over the episodes without a fall (a
     terrain with a fall in more than half its episodes is left out and named), the upstairs
     terrain with the largest mean against the largest other terrain, a rise of
-    ``RELATIVE_EFFECT`` with a 95 % interval above 0. Waits for every terrain's test."""
+    ``RELATIVE_EFFECT`` with a 95 % interval above 0. Waits for every terrain's test, and
+    compares the terrains over the seeds tested on all of them (a seed whose test is missing on
+    one terrain is named, not mixed in)."""
     walks = _walks(data, group=2)
-    tested = set(walks["terrain"]) if len(walks) else set()
+    walks = walks[walks["terrain"].isin(c.terrains)] if len(walks) else walks
+    seeds_of = walks.groupby("terrain")["seed"].agg(set) if len(walks) else pd.Series()
     labels = ("power", "WSM")
-    if not set(c.terrains) <= tested:
-        missing = len(set(c.terrains) - tested)
-        note = f"{missing} of {len(c.terrains)} terrains not yet tested" if tested else ""
-        return [Part(m, None, note if m == labels[0] else "") for m in labels]
+    common = set.intersection(*(seeds_of.get(t, set()) for t in c.terrains))
+    if not common:
+        missing = len(set(c.terrains) - set(seeds_of.index))
+        note = (
+            f"{missing} of {len(c.terrains)} terrains not yet tested"
+            if missing
+            else "no seed tested on every terrain"
+        )
+        return [Part(m, None, note if m == labels[0] and len(walks) else "") for m in labels]
+    waiting = sorted(set(walks["seed"]) - common)
+    walks = walks[walks["seed"].isin(common)]
     standing = walks[~walks["fell"].astype(bool)]
     kept = [
         t
@@ -392,6 +402,8 @@ def judge_costliest_terrain(c: paper.Claim, data: StudyData) -> list[Part]:
     ]
     left_out = sorted(set(c.terrains) - set(kept))
     note = f"; left out (falls): {', '.join(left_out)}" if left_out else ""
+    if waiting:
+        note += f"; seed {', '.join(map(str, waiting))} not yet tested on every terrain"
     up = [t for t in kept if t in paper.UPSTAIRS_TERRAINS]
     others = [t for t in kept if t not in paper.UPSTAIRS_TERRAINS]
     parts = []
@@ -502,8 +514,9 @@ JUDGES: dict[str, Callable[[paper.Claim, StudyData], list[Part]]] = {
 
 
 def judge(c: paper.Claim, data: StudyData) -> dict[str, Any]:
-    """One claims-table row: the claim, the paper's value, ours, the seeds and the verdict, the
-    files that show it and the rows of ``docs/interpretations.md`` it rests on."""
+    """One claims-table row: the claim, the paper's value, ours, the seeds (of the part judged
+    over the fewest, as the verdict counts them) and the verdict, the files that show it and
+    the rows of ``docs/interpretations.md`` it rests on."""
     parts = JUDGES[c.kind](c, data)
     texts = [p.text for p in parts if p.text]
     result = verdict(parts)
@@ -515,7 +528,7 @@ def judge(c: paper.Claim, data: StudyData) -> dict[str, Any]:
         "paper": c.paper,
         "ours": "; ".join(texts) or None,
         "profile": data.profile,
-        "seeds": max((p.seeds for p in parts), default=0),
+        "seeds": min((p.seeds for p in parts if p.outcome is not None), default=0),
         "verdict": result,
         "shown_in": ";".join(s.format(profile=data.profile) for s in c.shown_in),
         "key": c.key,

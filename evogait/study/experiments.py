@@ -12,6 +12,10 @@ from evogait.paper import FIG5_TERRAINS
 from evogait.sim.terrain import DEFAULT_H_READING
 from evogait.store import list_runs
 
+STUDY_SEEDS = (0, 1, 2)
+"""The seeds the study trains and judges its claims over (``stats.MIN_SEEDS`` of them)."""
+
+
 UPDATE_RULE_TERRAINS = ("flat", "up_downslope")
 """§4.4 compares the update rules (groups 2, 3, 4) on these two terrains."""
 
