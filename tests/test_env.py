@@ -23,7 +23,7 @@ def test_gym_make_takes_config_fields_as_keywords():
     assert env.unwrapped.config.terrain == "up_downstairs" and env.observation_space.shape == (37,)
     env.close()
     with pytest.raises(
-        ValueError, match=r"unknown EnvConfig fields \['terain'\]; known: .*'terrain'"
+        ValueError, match=r"malformed EnvConfig: unknown keys \['terain'\].*its fields: .*'terrain'"
     ):
         gym.make("evogait/Quadruped-v0", terain="flat")
 
@@ -280,8 +280,10 @@ def test_bad_parameters_are_clear_errors(overrides, message):
 def test_config_round_trip_and_unknown_keys():
     cfg = EnvConfig(terrain="slope_15", pushes=True)
     assert EnvConfig.from_dict(cfg.to_dict()) == cfg
-    with pytest.raises(ValueError, match=r"unknown EnvConfig fields \['speed'\]"):
+    with pytest.raises(ValueError, match=r"malformed EnvConfig: unknown keys \['speed'\]"):
         EnvConfig.from_dict({"speed": 1.0})
+    with pytest.raises(ValueError, match=r"malformed RewardWeights: unknown keys \['velcity'\]"):
+        EnvConfig.from_dict({"reward_weights": {"velcity": 1.0}})
 
 
 def test_bad_action_shape(make_quadruped):

@@ -107,6 +107,8 @@ def test_factory_names_and_errors():
     assert isinstance(make_optimizer("normal", DIM, 0, sigma=0.1), NormalUpdate)
     with pytest.raises(ValueError, match="'ga', 'normal', 'uniform'"):
         make_optimizer("cmaes", DIM, 0)
+    with pytest.raises(ValueError, match=r"malformed GAConfig: unknown keys \['sigma'\]"):
+        make_optimizer("ga", DIM, 0, sigma=0.1)
 
 
 def test_ga_schedule_and_structure():

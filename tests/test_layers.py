@@ -1,10 +1,10 @@
 """The package's layers: every import points down, and none goes round in a circle.
 
-``evogait.paper``, ``evogait.store`` and ``evogait.cpu`` are the bottom; then ``sim`` (the body,
-terrains, rewards, the environment and its measures), ``gait`` (the paper's reference generator
-and its optimisers), ``learn`` (SAC, fitness episodes, the reference update, the trainer) and
-``study`` (the grid, evaluation, statistics, claims, plots, pipeline, report); ``__main__`` on
-top. Every import counts, deferred and ``TYPE_CHECKING`` ones included.
+``evogait.paper``, ``evogait.store``, ``evogait.fields`` and ``evogait.cpu`` are the bottom;
+then ``sim`` (the body, terrains, rewards, the environment and its measures), ``gait`` (the
+paper's reference generator and its optimisers), ``learn`` (SAC, fitness episodes, the reference
+update, the trainer) and ``study`` (the grid, evaluation, statistics, claims, plots, pipeline,
+report); ``__main__`` on top. Every import counts, deferred and ``TYPE_CHECKING`` ones included.
 """
 
 from __future__ import annotations
@@ -16,8 +16,8 @@ import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "evogait"
 LAYERS = ("", "sim", "gait", "learn", "study", "__main__")
-"""Bottom to top: ``""`` is the package's own modules (``paper``, ``store``, ``cpu``) and its
-root."""
+"""Bottom to top: ``""`` is the package's own modules (``paper``, ``store``, ``fields``,
+``cpu``) and its root."""
 
 
 def module_name(path: Path, package: Path = PACKAGE) -> str:
@@ -109,7 +109,7 @@ def test_the_tree_shows_the_four_layers():
     for name in LAYERS[1:-1]:
         assert (PACKAGE / name / "__init__.py").exists(), name
     flat = sorted(p.name for p in PACKAGE.glob("*.py"))
-    assert flat == ["__init__.py", "__main__.py", "cpu.py", "paper.py", "store.py"]
+    assert flat == ["__init__.py", "__main__.py", "cpu.py", "fields.py", "paper.py", "store.py"]
 
 
 @pytest.mark.parametrize(

@@ -119,3 +119,12 @@ def test_bad_parameter_vector_rejected(go1_reference):
         go1_reference.with_parameters(np.zeros(11))
     with pytest.raises(ValueError):
         go1_reference.with_parameters(np.full(12, np.nan))
+
+
+def test_reference_config_read_back_names_a_bad_key_and_the_fields():
+    config = ReferenceConfig(period_s=0.4)
+    assert ReferenceConfig.from_dict(config.to_dict()) == config
+    with pytest.raises(ValueError, match=r"malformed ReferenceConfig: unknown keys \['period'\]"):
+        ReferenceConfig.from_dict({"period": 0.4})
+    with pytest.raises(ValueError, match=r"malformed TrajectoryParams: unknown keys \['psi'\].*"):
+        ReferenceConfig.from_dict({"trajectory": {"psi": 0.1}})

@@ -19,6 +19,8 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from evogait.fields import from_fields
+
 
 @dataclass(frozen=True)
 class GAConfig:
@@ -324,8 +326,5 @@ def make_optimizer(
     except KeyError:
         valid = sorted(OPTIMIZERS)
         raise ValueError(f"unknown optimizer {method!r}; choose one of {valid}") from None
-    try:
-        settings = config_cls(**config)
-    except TypeError as e:
-        raise ValueError(f"malformed settings for optimizer {method!r}: {e}") from None
+    settings: Any = from_fields(config_cls, config)
     return cls(dim, seed, initial, settings, bounds)

@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from evogait.fields import from_fields
 from evogait.gait.cpg import (
     GAIT_PERIOD_S,
     TROT_PHASE_OFFSETS_RAD,
@@ -67,14 +68,15 @@ class ReferenceConfig:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> ReferenceConfig:
-        """Inverse of ``to_dict``; unknown keys are errors that name them."""
-        known = set(cls.__dataclass_fields__)
-        if set(data) - known:
-            raise ValueError(f"unknown ReferenceConfig fields {sorted(set(data) - known)}")
-        data = dict(data)
-        data["trajectory"] = TrajectoryParams(**data.get("trajectory", {}))
-        data["rbf"] = RBFNParams(**data.get("rbf", {}))
-        return cls(**data)
+        """Inverse of ``to_dict``; unknown or missing keys are errors that name them."""
+        return from_fields(
+            cls,
+            {
+                **data,
+                "trajectory": from_fields(TrajectoryParams, data.get("trajectory", {})),
+                "rbf": from_fields(RBFNParams, data.get("rbf", {})),
+            },
+        )
 
 
 class ReferenceGenerator:

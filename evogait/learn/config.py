@@ -13,11 +13,12 @@ import hashlib
 import json
 import math
 import re
-from dataclasses import MISSING, asdict, dataclass, field, fields, replace
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
+from evogait.fields import check_fields
 from evogait.gait.evolution import OPTIMIZERS, make_optimizer
 from evogait.gait.reference import NUM_MARKER_PARAMETERS, ReferenceConfig
 from evogait.gait.trajectory import initial_markers, max_foot_lift_m
@@ -446,12 +447,12 @@ class RunConfig:
                 f"earlier, and this code computes set-up {SETUP_VERSION} (runs of earlier "
                 "set-ups are in results/archive/setup-<n>/)"
             )
-        _check_keys(cls, data)
-        _check_keys(Profile, data["schedule"])
-        _check_keys(SacSettings, data["sac"])
+        check_fields(cls, data)
+        check_fields(Profile, data["schedule"])
+        check_fields(SacSettings, data["sac"])
         update = data.get("update")
         if update is not None:
-            _check_keys(UpdateSettings, update)
+            check_fields(UpdateSettings, update)
             if update.get("bounds") is not None:
                 update = {**update, "bounds": tuple(tuple(b) for b in update["bounds"])}
         schedule = {**data["schedule"], "ec_steps_range": tuple(data["schedule"]["ec_steps_range"])}
@@ -537,20 +538,6 @@ def parse_run_id(run_id: str) -> RunIdParts | None:
         seed=int(match["seed"]),
         profile=match["profile"],
     )
-
-
-def _check_keys(cls, data: dict[str, Any]) -> None:
-    names = {f.name for f in fields(cls)}
-    unknown = set(data) - names
-    missing = {
-        f.name
-        for f in fields(cls)
-        if f.name not in data and f.default is MISSING and f.default_factory is MISSING
-    }
-    if unknown or missing:
-        raise ValueError(
-            f"malformed {cls.__name__}: unknown keys {sorted(unknown)}, missing {sorted(missing)}"
-        )
 
 
 def make_run_config(

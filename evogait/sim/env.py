@@ -16,6 +16,7 @@ from typing import Any, Protocol
 import gymnasium as gym
 import numpy as np
 
+from evogait.fields import check_fields, from_fields
 from evogait.sim._pybullet import connect_direct, pybullet
 from evogait.sim.rewards import RewardShape, RewardWeights, StepMeasurements, weighted_reward_terms
 from evogait.sim.robot import LEG_NAMES, NUM_JOINTS, RobotSpec, get_robot
@@ -198,22 +199,12 @@ class EnvConfig:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> EnvConfig:
-        """Inverse of ``to_dict``; unknown keys are an error that names them."""
-        known = {f for f in cls.__dataclass_fields__}
-        unknown = set(data) - known
-        if unknown:
-            raise ValueError(f"unknown EnvConfig fields {sorted(unknown)}; known: {sorted(known)}")
+        """Inverse of ``to_dict``; unknown or missing keys are errors that name them."""
+        check_fields(cls, data)
         data = dict(data)
-        data["reward_weights"] = RewardWeights(**data.get("reward_weights", {}))
-        data["reward_shape"] = RewardShape(**data.get("reward_shape", {}))
-        variation = data.get("variation", {})
-        unknown = set(variation) - set(Variation.__dataclass_fields__)
-        if unknown:
-            raise ValueError(
-                f"unknown Variation fields {sorted(unknown)}; known: "
-                f"{sorted(Variation.__dataclass_fields__)}"
-            )
-        data["variation"] = Variation(**variation)
+        data["reward_weights"] = from_fields(RewardWeights, data.get("reward_weights", {}))
+        data["reward_shape"] = from_fields(RewardShape, data.get("reward_shape", {}))
+        data["variation"] = from_fields(Variation, data.get("variation", {}))
         if "push_force_range_n" in data:
             data["push_force_range_n"] = tuple(data["push_force_range_n"])
         return cls(**data)
