@@ -36,8 +36,6 @@ PARALLEL_WALL_TIME_H = {
     "upslope_downstairs": (9 + 52 / 60, 4 + 19 / 60),
 }
 """§4.7: training wall time in hours, one process vs ``PARALLEL_AGENTS`` agents (i9-10900X)."""
-FIG7_TIMELINE_S = {"slope": (0.6, 1.8), "slope_to_stairs": (1.8, 2.4), "descent": (2.4, 4.2)}
-"""§4.6, Fig. 7: when the upslope-downstairs walk meets each part of the terrain [s]."""
 FIG11_STEPS = 200_000
 """Fig. 11: the reward constituents are taken from the first 200,000 training steps."""
 

@@ -88,7 +88,8 @@ def test_action_readings_set_the_final_window_beside_sampled_and_mean_actions(
         distances = [e["distance_m"] for e in record["per_episode"]]
         assert record["duration_s"] == 10.0
         assert row[column] == pytest.approx(np.mean(distances), abs=1e-3)
-    assert row["success"] == data.succeeded(config, root) and pd.isna(row["tested_success"])
+    (studied,) = data.study_data("smoke", [0], root).runs["success"]
+    assert row["success"] == studied and pd.isna(row["tested_success"])
 
 
 def test_group_curves_hold_each_terrains_complete_groups(smoke_store):

@@ -107,3 +107,8 @@ def test_stratified_bootstrap_keeps_the_tasks_and_brackets_the_estimate():
     )
     assert min(task_means) > 0.6
     assert np.isnan(stats.stratified_bootstrap_interval(np.mean, scores[:2])).all()
+
+
+def test_a_part_with_an_unknown_outcome_is_refused():
+    with pytest.raises(ValueError, match=r"unknown outcome 'hold'; choose one of \('holds'"):
+        Part("flat", "hold")

@@ -74,9 +74,6 @@ class Feature:
     x_end_m: float
 
 
-FEATURE_KINDS = ("step_up", "step_down", "slope_up", "slope_down")
-
-
 @dataclass(frozen=True)
 class Terrain:
     """A named height profile; ``pieces`` are contiguous in x and sorted."""

@@ -115,12 +115,6 @@ def _success_in_test(record: dict[str, Any], config: RunConfig) -> bool:
     return _succeeds(survived, record["mean_speed_m_s"], config)
 
 
-def succeeded(config: RunConfig, root=None) -> bool | None:
-    """Success on the run's terrain (module docstring), or None when not complete."""
-    episodes = run_episodes(config, root)
-    return None if episodes is None else _success(episodes, config)
-
-
 def reward_ceiling(config: RunConfig, steps: int | None = None) -> float:
     """The return of a perfect episode of ``steps`` (default: a training episode): ω_v·V_d for
     R_v = min(V_d, V_c) plus ω_b for R_b ≤ 1 at every step; every other term of Table 1 is a

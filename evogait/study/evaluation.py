@@ -467,10 +467,8 @@ def walking_trace(
 def evaluate_run(
     config: RunConfig,
     root=None,
-    desired_speed: float | None = None,
     pushes: bool | None = None,
     duration_s: float = 6.0,
-    seed: int = 0,
     reference_only: bool = False,
 ) -> dict[str, np.ndarray]:
     """§4.6's test of a complete run: one deterministic episode of ``duration_s`` seconds of its
@@ -479,9 +477,8 @@ def evaluate_run(
     ``foot_positions_hip_m`` (n, 4, 3) and the final reference's ``reference_parameters``.
     ``power_w`` (n,) is Eq. (12) averaged over each step's substeps.
 
-    ``pushes`` (None: the run's own setting) switches §4.6's external pushes on or off.
-    ``desired_speed`` (None: the run's) changes V_d of the rewards only: the policy does not
-    observe V_d, so the speed-tracking test uses the runs trained at each speed.
+    ``pushes`` (None: the run's own setting) switches §4.6's external pushes on or off; the
+    episode starts from the environment's seed-0 pose.
     A missing or incomplete run raises ``CorruptRunError`` naming the run.
     """
     if not duration_s > 0:
@@ -490,14 +487,9 @@ def evaluate_run(
         model, reference = ZeroResidual(), load_reference(config, root)
     else:
         model, reference = load_policy(config, root)
-    overrides: dict[str, Any] = {}
-    if desired_speed is not None:
-        overrides["desired_speed_m_s"] = float(desired_speed)
-    if pushes is not None:
-        overrides["pushes"] = bool(pushes)
-    env_config = replace(config.env, **overrides)
+    env_config = config.env if pushes is None else replace(config.env, pushes=bool(pushes))
     steps = max(1, round(duration_s / env_config.control_period_s))
-    trace = rollout(model, reference, env_config, steps, seed=seed)
+    trace = rollout(model, reference, env_config, steps, seed=0)
     trace["wsm_m"] = wsm_trace_m(trace)
     base = trace["base_position_m"]
     trace["terrain_height_m"] = env_config.terrain_profile().height_m(base[:, 0], base[:, 1])

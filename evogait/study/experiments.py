@@ -46,7 +46,7 @@ def study_grid(profile: str, seeds: tuple[int, ...] = (0,)) -> list[RunConfig]:
     """Every run the study needs, ordered by claim so that a campaign fills the claims table one
     claim at a time with every seed: groups 1 and 2 on the Fig. 5 terrains (§4.3, the central
     claim) and again on the stairs with h read as a flight's rise (``H_READING_TERRAINS``),
-    groups 0 and 5 there (§4.2, §4.5; Figs. 5b-e, 8-9, 11), groups 3 and 4 on the
+    groups 0 and 5 there (§4.2, §4.5, §5; Fig. 5(b), (d), (e)), groups 3 and 4 on the
     update-rule terrains (§4.4, Fig. 5f), DDPG and TD3 in group 2 on flat ground (Table 5), and
     group 2 at 1.5 and 2.5 m/s and with pushes (§4.6, Fig. 6b-g)."""
     blocks: list[Callable[[int], list[RunConfig]]] = [

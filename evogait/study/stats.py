@@ -167,9 +167,6 @@ OUTCOMES = ("holds", "short", "opposite", "none")
 holds; no evidence either way."""
 
 
-VERDICTS = ("reproduced", "partly", "not reproduced", "contradicted", "incomplete", "not yet run")
-
-
 @dataclass(frozen=True)
 class Part:
     """One part of a claim (a terrain, a speed step, a measure): its outcome (None while its
@@ -179,6 +176,10 @@ class Part:
     outcome: str | None
     text: str = ""
     seeds: int = 0
+
+    def __post_init__(self) -> None:
+        if self.outcome is not None and self.outcome not in OUTCOMES:
+            raise ValueError(f"unknown outcome {self.outcome!r}; choose one of {OUTCOMES}")
 
 
 def outcome_of(mean: float, low: float, high: float, min_effect: float) -> str:
