@@ -1,6 +1,8 @@
 """The robustness map (``study.robustness``): its factors, its plan within a budget, its cells
 recorded in the store, the limits each policy survives, and its heat map."""
 
+import shutil
+
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
@@ -8,6 +10,7 @@ import pytest
 
 from evogait.learn.config import make_run_config
 from evogait.sim.env import EnvConfig
+from evogait.store import RunFolder, write_json
 from evogait.study import plots, robustness
 from evogait.study.robustness import FACTORS, factor
 
@@ -38,6 +41,20 @@ def test_the_default_plan_gives_flat_policies_every_factor_and_the_others_their_
     assert len(robustness.plan(configs, full=True)[0]) == 4 * len(FACTORS)
 
 
+def test_the_map_takes_each_stored_policy_of_groups_1_and_2_under_both_readings_of_h(
+    smoke_store, tmp_path
+):
+    store, config = smoke_store  # group 2 on flat ground, complete
+    root = shutil.copytree(store, tmp_path / "results")
+    flight = make_run_config(1, "up_downstairs", 0, "smoke", h_reading="flight")
+    assert robustness.policies("smoke", [0], root) == [config]
+    shutil.copytree(RunFolder(root, config.run_id).path, RunFolder(root, flight.run_id).path)
+    write_json(RunFolder(root, flight.run_id).file(RunFolder.CONFIG), flight.to_dict())
+    assert robustness.policies("smoke", [0], root) == [config, flight]
+    kept, _ = robustness.plan(robustness.policies("smoke", [0], root))
+    assert [f.name for c, f in kept if c.h_reading == "flight"] == ["riser"]
+
+
 def test_survival_limits_stop_at_the_first_level_not_survived():
     table = pd.DataFrame(
         {
@@ -46,11 +63,14 @@ def test_survival_limits_stop_at_the_first_level_not_survived():
             "label": ["slope"] * 5 + ["friction"],
             "level": [5, 10, 15, 20, 25, 1.2],
             "survival": [1.0, 0.9, 0.5, 0.9, 0.0, 0.7],
+            "mean_distance_m": [12.0, 9.0, 4.0, 3.0, 1.0, 2.0],
         }
     )
     limits = robustness.survival_limits(table).set_index("run_id")
     assert limits.loc["a", "survived_up_to"] == 10  # 20 passes, but 15 did not
+    assert limits.loc["a", "distance_there_m"] == 9.0  # how far it walked at 10°
     assert pd.isna(limits.loc["b", "survived_up_to"])  # not even the mildest level
+    assert pd.isna(limits.loc["b", "distance_there_m"])
 
 
 def test_cells_are_recorded_in_the_store_and_read_back(smoke_store):

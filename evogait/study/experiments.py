@@ -24,10 +24,6 @@ SPEED_TRACKING_SPEEDS_M_S = (0.5, 1.5, 2.5)
 """§4.6's desired speeds."""
 
 
-WALKING_TERRAINS = ("flat", "upslope_downstairs")
-"""§4.6 evaluates walking (Fig. 6) on these terrains."""
-
-
 H_READING_TERRAINS = ("up_downstairs", "upstairs_downslope")
 """The ascents of stairs on which groups 1 and 2 are trained again with Fig. 4's h read as a
 flight's rise (``terrain.H_READINGS``)."""

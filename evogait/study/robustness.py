@@ -15,12 +15,13 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
 import pandas as pd
 
 from evogait.learn.config import RunConfig, make_run_config
-from evogait.paper import FIG5_TERRAINS
 from evogait.store import RunFolder
 from evogait.study.evaluation import EVALUATION_JOINT_NOISE_RAD, WalkingTestSettings, walking_record
+from evogait.study.experiments import TERRAIN_READINGS
 
 UNSEEN_FIRST_SEED = 1000
 """The map's episodes start from seeds 1000, 1001, …: start states no walking test used."""
@@ -115,9 +116,13 @@ def factor(name: str) -> Factor:
 
 
 def policies(profile: str, seeds: Iterable[int], root=None) -> list[RunConfig]:
-    """The complete runs of groups 1 and 2 on the Fig. 5 terrains in the store, flat first."""
+    """The complete runs of groups 1 and 2 in the store on every terrain and h reading the
+    study trains them on (``experiments.TERRAIN_READINGS``), flat first."""
     found = [
-        make_run_config(g, t, s, profile) for s in seeds for t in FIG5_TERRAINS for g in MAP_GROUPS
+        make_run_config(g, t, s, profile, h_reading=h)
+        for s in seeds
+        for t, h in TERRAIN_READINGS
+        for g in MAP_GROUPS
     ]
     return [c for c in found if RunFolder(root, c.run_id).complete]
 
@@ -169,6 +174,7 @@ CELL_COLUMNS = (
     "run_id",
     "group",
     "trained_on",
+    "h_reading",
     "seed",
     "factor",
     "label",
@@ -178,7 +184,15 @@ CELL_COLUMNS = (
     "mean_distance_m",
 )
 """The columns of ``robustness_map``'s table, one row per cell."""
-LIMIT_COLUMNS = ("run_id", "factor", "label", "survived_up_to", "levels_tested", "most_severe")
+LIMIT_COLUMNS = (
+    "run_id",
+    "factor",
+    "label",
+    "survived_up_to",
+    "distance_there_m",
+    "levels_tested",
+    "most_severe",
+)
 
 
 def robustness_map(
@@ -204,6 +218,7 @@ def robustness_map(
                     "run_id": config.run_id,
                     "group": config.group,
                     "trained_on": config.terrain,
+                    "h_reading": config.h_reading,
                     "seed": config.seed,
                     "factor": f.name,
                     "label": f.label,
@@ -218,7 +233,9 @@ def robustness_map(
 
 def survival_limits(table: pd.DataFrame, share: float = SURVIVAL_SHARE) -> pd.DataFrame:
     """Per policy and factor, the most severe level survived in at least ``share`` of its
-    episodes with every milder level survived too (NaN: not even the mildest)."""
+    episodes with every milder level survived too (NaN: not even the mildest), and the mean
+    distance walked at that level: surviving is not falling, and a policy that stands before a
+    riser survives it."""
     rows = []
     for (run_id, name), cells in table.groupby(["run_id", "factor"], sort=False):
         order = list(factor(name).levels)
@@ -234,6 +251,9 @@ def survival_limits(table: pd.DataFrame, share: float = SURVIVAL_SHARE) -> pd.Da
                 "factor": name,
                 "label": factor(name).label,
                 "survived_up_to": survived,
+                "distance_there_m": (
+                    np.nan if survived is None else cells.loc[survived, "mean_distance_m"]
+                ),
                 "levels_tested": len(cells),
                 "most_severe": order[-1],
             }
