@@ -171,8 +171,9 @@ class UpdateSettings:
     distinct candidates of it and the current reference are evaluated again from
     ``reevaluation_starts`` fresh shared start states; the candidate with the best mean is
     accepted only if it beats the current reference from every one of those starts (a paired
-    sign test: with 4 starts a candidate no better than the reference passes with probability
-    1/16). Every transition goes into the replay buffer.
+    sign test: with 4 starts one candidate no better than the reference passes with probability
+    1/16; the best of 3 picked on the same starts, about 13 %, at most 3/16). Every transition
+    goes into the replay buffer.
     """
 
     method: str

@@ -136,7 +136,7 @@ class EnvConfig:
     """Uniform noise added to each joint of the standing pose at reset (evaluation episodes
     use it to differ from one another; training starts from the exact pose)."""
     max_tilt_rad: float = math.radians(60.0)
-    """Roll or pitch beyond this ends the episode (fall)."""
+    """Roll or pitch beyond this ends the episode (a fall, reason ``tilt``)."""
     min_base_height_m: float = 0.12
     """Base closer than this to the lowest terrain under the trunk ends the episode (fall)."""
     pushes: bool = False
@@ -291,7 +291,8 @@ class QuadrupedEnv(gym.Env):
 
     # -- set-up -------------------------------------------------------------------------------
     def set_reference(self, reference: ReferenceGait) -> None:
-        """Use another reference from the next reset on (the GA's candidates, an update)."""
+        """Use another reference (the GA's candidates, an update) from the next step on; callers
+        reset, or cut the episode, first."""
         self.reference = reference
 
     def _load_world(self) -> None:

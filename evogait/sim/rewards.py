@@ -98,7 +98,8 @@ def reward_foot_contact(contacts: np.ndarray, desired_stance: np.ndarray) -> flo
 
 
 def reward_unexpected_contact(unexpected_contacts: int) -> float:
-    """R_u = −C_u: the number of non-foot links touching the terrain."""
+    """R_u = −C_u: the number of non-foot links touching the terrain or, in a self-collision,
+    each other (``QuadrupedEnv``; interpretation 14)."""
     return float(-unexpected_contacts)
 
 

@@ -158,7 +158,7 @@ A1 = RobotSpec(
     ),
     joint_names=tuple(f"{leg}_{j}_joint" for leg in LEG_NAMES for j in ("hip", "upper", "lower")),
     foot_link_names=tuple(f"{leg}_toe" for leg in LEG_NAMES),
-    total_mass_kg=float("nan"),  # read from the URDF when loaded; see Robot.total_mass_kg
+    total_mass_kg=float("nan"),  # the URDF's own masses are used; the environment reads them
     **TABLE2_COMMON,
 )
 
