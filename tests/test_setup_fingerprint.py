@@ -7,8 +7,13 @@ change that alters either alters what runs compute: it must raise ``config.SETUP
 (which enters every run id, so runs of two set-ups never share an id or a table) and pin the new
 fingerprints in ``tests/data/setup_fingerprint.json``.
 
-Floating-point kernels differ between processor families (AVX-512 against AVX2), so the training
-runs in a subprocess on generic kernels, and each fingerprint is pinned per processor kind."""
+Floating-point kernels differ between processors: numpy dispatches its loops to the widest
+instruction set it finds (AVX2, AVX-512, Ice Lake's or Sapphire Rapids' AVX-512), MKL and torch
+theirs. So the scripts run in a subprocess on one set of kernels every x86-64 processor with AVX2
+has — numpy's AVX2 loops, torch's scalar kernels, MKL's reproducible path, one thread — and each
+fingerprint has one pin. (Pinned per vector width, the AVX-512 pin of an AMX Xeon
+failed on a Zen 5 EPYC; with numpy's AVX-512 loops turned off, the Zen 5 computes the pins a
+Zen 3 did.)"""
 
 import json
 import os
@@ -18,7 +23,7 @@ from pathlib import Path
 
 import pytest
 
-from evogait.cpu import vector_extensions
+from evogait.cpu import cpuinfo_field
 from evogait.learn.config import SETUP_VERSION
 
 PINNED = Path(__file__).parent / "data" / "setup_fingerprint.json"
@@ -27,8 +32,9 @@ GENERIC_KERNELS = {
     "MKL_CBWR": "COMPATIBLE",
     "OMP_NUM_THREADS": "1",
     "MKL_NUM_THREADS": "1",
+    "NPY_DISABLE_CPU_FEATURES": "X86_V4 AVX512_ICL AVX512_SPR",
 }
-"""torch's scalar kernels and MKL's reproducible code path, on one thread."""
+"""torch's scalar kernels, MKL's reproducible code path and numpy's AVX2 loops, on one thread."""
 
 _TRAIN_AND_HASH = """
 import hashlib, sys, torch
@@ -91,17 +97,16 @@ def fingerprint_of(script: str, root: Path) -> str:
     ("what", "script"), [("training", _TRAIN_AND_HASH), ("terrain", _DROP_ON_TERRAINS_AND_HASH)]
 )
 def test_the_set_up_computes_what_its_version_pins(what, script, tmp_path):
+    if "avx2" not in (cpuinfo_field("flags") or "").split():
+        pytest.skip("the fingerprints are pinned on numpy's AVX2 loops; this processor has no AVX2")
     pinned = json.loads(PINNED.read_text())
     fingerprint = fingerprint_of(script, tmp_path)
-    kind = vector_extensions()
     assert pinned["setup"] == SETUP_VERSION, (
         f"SETUP_VERSION is {SETUP_VERSION} but {PINNED.name} pins set-up {pinned['setup']}: "
-        f"pin this set-up's {what} fingerprint ({kind}: {fingerprint})"
+        f"pin this set-up's {what} fingerprint ({fingerprint})"
     )
-    if kind not in pinned[what]:
-        pytest.skip(f"no {what} fingerprint pinned for {kind} processors yet; pin {fingerprint}")
-    assert fingerprint == pinned[what][kind], (
+    assert fingerprint == pinned[what], (
         f"the {what} fingerprint is not set-up {SETUP_VERSION}'s: raise config.SETUP_VERSION "
-        f"and pin {what}, {kind}: {fingerprint} (or undo the change)"
+        f"and pin {what}: {fingerprint} (or undo the change)"
     )
     assert fingerprint_of(script, tmp_path / "again") == fingerprint  # and it is repeatable
