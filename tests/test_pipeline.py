@@ -76,7 +76,10 @@ def test_two_concurrent_reproduce_calls_never_train_a_run_twice(tmp_path):
     ids = [make_run_config(g, "flat", 0, "smoke").run_id for g in (0, 1, 2)]
     command = [sys.executable, "-m", "evogait", "reproduce", "--profile", "smoke"]
     command += ["--results", str(tmp_path), "--no-analysis", "--workers", "2", "--only", *ids]
-    calls = [subprocess.Popen(command, stdout=subprocess.PIPE, text=True) for _ in range(2)]
+    calls = [
+        subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        for _ in range(2)
+    ]
     outputs = [call.communicate()[0] for call in calls]
     assert [call.returncode for call in calls] == [0, 0], outputs
     for run_id in ids:
