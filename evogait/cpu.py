@@ -52,8 +52,10 @@ def cpu_vendor() -> str | None:
 
 def vector_extensions() -> str:
     """``avx512`` or ``avx2`` (the latter for anything narrower too): the vector width that picks
-    numpy's and MKL's kernels, so results differ in rounding between the two, and a Zen 4 EPYC
-    (``avx512``) trains about twice as fast as a Zen 2 (``avx2``) of the same model name."""
+    numpy's and MKL's kernels, so results differ in rounding between the two (numpy also tells
+    AVX-512's generations apart: an AMX Xeon and a Zen 5 EPYC round differently), and
+    a Zen 4 EPYC (``avx512``) trains about twice as fast as a Zen 2 (``avx2``) of the same model
+    name."""
     return "avx512" if "avx512f" in (cpuinfo_field("flags") or "").split() else "avx2"
 
 
