@@ -50,13 +50,17 @@ def cpu_vendor() -> str | None:
     return cpuinfo_field("vendor_id")
 
 
+def cpu_flags() -> set[str]:
+    """The processor's instruction-set flags (``avx2``, ``avx512f``, …), empty where unknown."""
+    return set((cpuinfo_field("flags") or "").split())
+
+
 def vector_extensions() -> str:
     """``avx512`` or ``avx2`` (the latter for anything narrower too): the vector width that picks
     numpy's and MKL's kernels, so results differ in rounding between the two (numpy also tells
-    AVX-512's generations apart: an AMX Xeon and a Zen 5 EPYC round differently), and
-    a Zen 4 EPYC (``avx512``) trains about twice as fast as a Zen 2 (``avx2``) of the same model
-    name."""
-    return "avx512" if "avx512f" in (cpuinfo_field("flags") or "").split() else "avx2"
+    AVX-512's generations apart: an AMX Xeon and a Zen 5 EPYC round differently), and a Zen 4
+    EPYC (``avx512``) trains about twice as fast as a Zen 2 (``avx2``) of the same model name."""
+    return "avx512" if "avx512f" in cpu_flags() else "avx2"
 
 
 def _cache_folder() -> Path:

@@ -81,7 +81,7 @@ def test_the_provenance_records_the_kernels():
 
 def test_the_provenance_names_the_processor_and_its_vector_width():
     """One model name ("AMD EPYC") covers a Zen 2 and a Zen 4, twice as fast: the width tells."""
-    flags = (cpu.cpuinfo_field("flags") or "").split()
+    flags = cpu.cpu_flags()
     recorded = machine()
     assert recorded["vector_extensions"] == ("avx512" if "avx512f" in flags else "avx2")
     assert machine_label(recorded) == f"{recorded['processor']} ({recorded['vector_extensions']})"

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import pytest
 
-from evogait.cpu import cpuinfo_field
+from evogait.cpu import cpu_flags
 from evogait.learn.config import SETUP_VERSION
 
 PINNED = Path(__file__).parent / "data" / "setup_fingerprint.json"
@@ -97,7 +97,7 @@ def fingerprint_of(script: str, root: Path) -> str:
     ("what", "script"), [("training", _TRAIN_AND_HASH), ("terrain", _DROP_ON_TERRAINS_AND_HASH)]
 )
 def test_the_set_up_computes_what_its_version_pins(what, script, tmp_path):
-    if "avx2" not in (cpuinfo_field("flags") or "").split():
+    if "avx2" not in cpu_flags():
         pytest.skip("the fingerprints are pinned on numpy's AVX2 loops; this processor has no AVX2")
     pinned = json.loads(PINNED.read_text())
     fingerprint = fingerprint_of(script, tmp_path)
