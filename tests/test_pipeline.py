@@ -1,9 +1,11 @@
 """`make reproduce`: the grid through papermill, skipping complete runs, clear errors."""
 
+import json
 import shutil
 import subprocess
 import sys
 
+import nbformat
 import pytest
 
 from evogait.learn.config import make_run_config
@@ -87,6 +89,49 @@ def test_two_concurrent_reproduce_calls_never_train_a_run_twice(tmp_path):
         assert folder.complete, outputs
         assert [s["from_step"] for s in folder.provenance()["sessions"]] == [0], outputs
         assert folder.lock_holder() is None
+
+
+FLAKY_KERNEL = """import pathlib, sys
+started = pathlib.Path(__file__).with_name("started")
+if not started.exists():  # the first start dies, as one handed a port already taken
+    started.touch()
+    sys.exit(1)
+from ipykernel import kernelapp
+kernelapp.launch_new_instance()
+"""
+
+
+@pytest.mark.parametrize("fails_in_a_cell", [False, True])
+def test_a_kernel_that_dies_before_the_first_cell_is_started_again(
+    tmp_path, monkeypatch, fails_in_a_cell
+):
+    """A kernel that dies before it answers (two papermill processes starting at once can be
+    handed one port) is started again; a notebook that then fails in a cell is not run again."""
+    kernel = tmp_path / "jupyter" / "kernels" / "python3"
+    kernel.mkdir(parents=True)
+    (tmp_path / "kernel.py").write_text(FLAKY_KERNEL)
+    spec = {
+        "argv": [sys.executable, str(tmp_path / "kernel.py"), "-f", "{connection_file}"],
+        "display_name": "dies at its first start",
+        "language": "python",
+    }
+    (kernel / "kernel.json").write_text(json.dumps(spec))
+    monkeypatch.setenv("JUPYTER_PATH", str(tmp_path / "jupyter"))
+    monkeypatch.setattr(pipeline, "NOTEBOOKS", tmp_path)
+    cell = "raise ValueError('in a cell')" if fails_in_a_cell else "print('ran')"
+    nbformat.write(
+        nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell(cell)]), tmp_path / "one.ipynb"
+    )
+    output, log = tmp_path / "out" / "one.ipynb", tmp_path / "one.log"
+    if fails_in_a_cell:
+        with pytest.raises(RuntimeError, match=f"notebook one.ipynb failed .*see {log}"):
+            pipeline.execute_notebook("one.ipynb", output, {}, 60, log)
+    else:
+        pipeline.execute_notebook("one.ipynb", output, {}, 60, log)
+        assert nbformat.read(output, as_version=4).cells[0].outputs[0]["text"] == "ran\n"
+    logged = log.read_text()
+    assert logged.count("Input Notebook:") == 2  # the start that died and one more
+    assert "no kernel answered (start 1 of 3); starting another" in logged
 
 
 def test_reproduce_rejects_bad_input(tmp_path):

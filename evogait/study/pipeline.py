@@ -81,6 +81,16 @@ def run_parameters(config: RunConfig, root: Path) -> dict:
     }
 
 
+KERNEL_STARTS = 3
+"""How often a notebook's kernel is started before its failure to start is a failure: the
+launching process picks a kernel's ports and frees them for the kernel to bind, so two
+papermill processes starting at once can be handed the same port and one kernel dies
+("Address already in use", nteract/papermill#511). No cell has run then, so starting again
+loses nothing."""
+KERNEL_STARTED = "Executing notebook with kernel:"
+"""What papermill logs once the kernel has answered, before the first cell."""
+
+
 def execute_notebook(
     name: str,
     output: Path,
@@ -91,7 +101,8 @@ def execute_notebook(
     pass_fds: tuple[int, ...] = (),
 ) -> None:
     """One papermill process for one notebook (with ``env`` added to its environment and the
-    file descriptors ``pass_fds`` inherited); its output goes to ``log``; failure raises."""
+    file descriptors ``pass_fds`` inherited); its output goes to ``log``; failure raises. A
+    kernel that dies before the first cell is started again (``KERNEL_STARTS``)."""
     output.parent.mkdir(parents=True, exist_ok=True)
     log.parent.mkdir(parents=True, exist_ok=True)
     command = [
@@ -111,17 +122,33 @@ def execute_notebook(
     ]
     for key, value in parameters.items():
         command += ["-p", key, str(value)] if not isinstance(value, str) else ["-r", key, value]
-    with open(log, "w") as f:
-        done = subprocess.run(
-            command,
-            stdout=f,
-            stderr=subprocess.STDOUT,
-            cwd=REPO_ROOT,
-            env={**os.environ, **(env or {})},
-            pass_fds=pass_fds,
-        )
+    log.write_text("")
+    for start in range(1, KERNEL_STARTS + 1):
+        logged_before = log.stat().st_size
+        with open(log, "a") as f:
+            done = subprocess.run(
+                command,
+                stdout=f,
+                stderr=subprocess.STDOUT,
+                cwd=REPO_ROOT,
+                env={**os.environ, **(env or {})},
+                pass_fds=pass_fds,
+            )
+        if done.returncode == 0 or KERNEL_STARTED in _logged_since(log, logged_before):
+            break
+        if start < KERNEL_STARTS:
+            with open(log, "a") as f:
+                f.write(
+                    f"\nno kernel answered (start {start} of {KERNEL_STARTS}); starting another\n"
+                )
     if done.returncode != 0:
         raise RuntimeError(f"notebook {name} failed (exit {done.returncode}); see {log}")
+
+
+def _logged_since(log: Path, offset: int) -> str:
+    with open(log, "rb") as f:
+        f.seek(offset)
+        return f.read().decode(errors="replace")
 
 
 def _in_repo(path: Path) -> str:
