@@ -185,3 +185,18 @@ def test_the_study_under_a_reading_adds_the_default_runs_where_h_shapes_nothing(
     assert set(flight.runs["h_reading"]) == {"riser"}  # labelled so the judges select them
     assert flight.walks.empty and "h_reading" in flight.walks
     assert len(data.StudyData("quick", runs).of_h_reading("riser").runs) == 4
+
+
+def test_table5_is_the_mean_over_the_seeds_each_algorithm_has(monkeypatch):
+    """Table 5's row per algorithm: our mean over the complete runs beside the paper's value,
+    rounded as the study's other tables are; an algorithm without runs is an empty cell."""
+    rewards = {("ddpg", 0): 337.715573, ("ddpg", 2): 300.0, ("sac", 1): 370.123456}
+    monkeypatch.setattr(
+        data, "final_reward", lambda config, root=None: rewards.get((config.algorithm, config.seed))
+    )
+    table = data.table5("quick", [0, 1, 2]).set_index("algorithm")
+    assert table.loc["DDPG", "our_reward"] == 318.858
+    assert table.loc["SAC", "our_reward"] == 370.123
+    assert pd.isna(table.loc["TD3", "our_reward"])
+    assert table["seeds"].to_dict() == {"DDPG": 2, "TD3": 0, "SAC": 1}
+    assert table.loc["TD3", "paper_reward"] == 7.11

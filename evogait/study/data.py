@@ -230,7 +230,7 @@ def _constituent_shares(e: pd.DataFrame, window_steps: int, bins: int = 20) -> p
 
 def table5(profile: str, seeds: Iterable[int], root=None) -> pd.DataFrame:
     """Table 5: final reward of DDPG, TD3 and SAC in group 2 on flat ground, ours beside the
-    paper's, mean over the seeds that exist."""
+    paper's, mean over the seeds that exist (rounded as the study's other tables are)."""
     seeds = list(seeds)
     rows = []
     for algorithm in ("ddpg", "td3", "sac"):
@@ -247,7 +247,7 @@ def table5(profile: str, seeds: Iterable[int], root=None) -> pd.DataFrame:
                 "profile": profile,
             }
         )
-    return pd.DataFrame(rows)
+    return pd.DataFrame(rows).round(3)
 
 
 # -- what the claims are judged on -----------------------------------------------------------
