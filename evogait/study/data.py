@@ -74,14 +74,21 @@ def final_reward(config: RunConfig, root=None) -> float | None:
     return None if episodes is None else _final_reward(episodes, config)
 
 
+def final_rewards(
+    group: int, terrain: str, profile: str, seeds: Iterable[int], root=None, **choices
+) -> list[float]:
+    """The final rewards of the given seeds' complete runs, in seed order."""
+    found = [
+        final_reward(make_run_config(group, terrain, s, profile, **choices), root) for s in seeds
+    ]
+    return [v for v in found if v is not None]
+
+
 def mean_final_reward(
     group: int, terrain: str, profile: str, seeds: Iterable[int], root=None, **choices
 ) -> float | None:
     """The mean final reward over the given seeds' complete runs; None when none is complete."""
-    found = [
-        final_reward(make_run_config(group, terrain, s, profile, **choices), root) for s in seeds
-    ]
-    values = [v for v in found if v is not None]
+    values = final_rewards(group, terrain, profile, seeds, root, **choices)
     return float(np.mean(values)) if values else None
 
 
@@ -234,10 +241,7 @@ def table5(profile: str, seeds: Iterable[int], root=None) -> pd.DataFrame:
     seeds = list(seeds)
     rows = []
     for algorithm in ("ddpg", "td3", "sac"):
-        found = [
-            final_reward(make_run_config(2, "flat", s, profile, algorithm), root) for s in seeds
-        ]
-        values = [v for v in found if v is not None]
+        values = final_rewards(2, "flat", profile, seeds, root, algorithm=algorithm)
         rows.append(
             {
                 "algorithm": algorithm.upper(),
