@@ -259,8 +259,8 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"{row.verdict:<40} {row.claim} ({row.where})")
                 if isinstance(row.ours, str):
                     print(f"{'':<40}   ours: {row.ours}")
-                    if isinstance(tested := row.success_in_walking_test, str):
-                        print(f"{'':<40}   success read on the walking test: {tested}")
+                    if isinstance(second := row.second_reading, str):
+                        print(f"{'':<40}   {second}")
         elif args.command == "report":
             from evogait.study.report import build_report
 

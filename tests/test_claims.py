@@ -27,14 +27,14 @@ def test_claims_on_an_empty_store_are_not_yet_run(tmp_path):
     assert list(table["h_reading"]) == ["riser"] * len(paper.CLAIMS) + ["flight"] * len(flight)
     assert set(table["verdict"]) == {"not yet run"}
     columns = {"claim", "where", "paper", "ours", "profile", "seeds", "verdict", "shown_in", "key"}
-    columns |= {"h_reading", "aggregate", "interpretations", "success_in_walking_test"}
+    columns |= {"h_reading", "aggregate", "interpretations", "second_reading"}
     assert columns == set(table)
     riser = slice(len(paper.CLAIMS))
-    reads_success = [paper.claim(k).kind in claims.SUCCESS_KINDS for k in table["key"][riser]]
-    assert table["success_in_walking_test"].notna().tolist()[riser] == reads_success
-    assert table.set_index("key").loc["group2_succeeds_complex", "success_in_walking_test"] == (
-        "not yet run"
-    )
+    read_twice = [paper.claim(k).kind in claims.SECOND_READINGS for k in table["key"][riser]]
+    assert table["second_reading"].notna().tolist()[riser] == read_twice
+    second = table.set_index("key")["second_reading"]
+    assert second["group2_succeeds_complex"] == "success read on the walking test — not yet run"
+    assert second["algorithm_order"] == "reward read with the mean action — not yet run"
     row = table.set_index("key").loc["observation_gain_flat"]
     assert row["shown_in"] == "figures/fig5b_quick.png;notebooks/05_training_rewards_quick.ipynb"
     assert row["interpretations"] == "8;38;40"
@@ -146,10 +146,12 @@ def test_success_is_read_again_on_the_walking_test_of_each_run_tested():
     c = paper.claim("group2_succeeds_complex")
     study = StudyData("quick", pd.DataFrame(runs))
     assert claims.judge(c, study)["verdict"] == "reproduced"
-    tested = claims.success_in_walking_test(c, study)
-    assert tested.startswith("contradicted (2 seeds: indicative): slope_15: 0/3 seeds succeed;")
+    tested = claims.second_reading(c, study)
+    assert tested.startswith(
+        "success read on the walking test — contradicted (2 seeds: indicative): slope_15: 0/3"
+    )
     assert tested.endswith("upstairs_downslope: 0/2 seeds succeed")
-    assert claims.success_in_walking_test(paper.claim("reference_gain_flat"), study) is None
+    assert claims.second_reading(paper.claim("reference_gain_flat"), study) is None
 
 
 def test_a_claimed_failure_is_reproduced_by_failing():
@@ -469,6 +471,26 @@ def test_algorithm_order(rewards, verdict):
         for s in range(3)
     ]
     assert _judge("algorithm_order", runs)["verdict"] == verdict
+
+
+def test_the_algorithm_order_is_read_again_on_the_mean_action_return():
+    """SAC's training episodes sample its actions and lose to DDPG's and TD3's; taking each
+    final policy's mean action SAC comes first: the two readings disagree. A run whose
+    mean-action test is not recorded is left out of the second reading."""
+    trained = {"sac": 370, "ddpg": 450, "td3": 560}
+    mean_action = {"sac": 590, "ddpg": 470, "td3": 300}
+    runs = [
+        _run(2, "flat", s, algorithm=a, final_reward=r + s, mean_action_reward=mean_action[a] + s)
+        for a, r in trained.items()
+        for s in range(3)
+    ]
+    runs[-1]["mean_action_reward"] = None
+    c = paper.claim("algorithm_order")
+    study = StudyData("quick", pd.DataFrame(runs))
+    assert claims.judge(c, study)["verdict"] == "contradicted"
+    second = claims.second_reading(c, study)
+    assert second.startswith("reward read with the mean action — reproduced (2 seeds: indicative)")
+    assert "SAC > DDPG: 591.0 vs 471.0; gain ÷ ceiling 675: +0.178" in second
 
 
 @pytest.mark.parametrize(

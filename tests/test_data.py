@@ -188,15 +188,25 @@ def test_the_study_under_a_reading_adds_the_default_runs_where_h_shapes_nothing(
 
 
 def test_table5_is_the_mean_over_the_seeds_each_algorithm_has(monkeypatch):
-    """Table 5's row per algorithm: our mean over the complete runs beside the paper's value,
-    rounded as the study's other tables are; an algorithm without runs is an empty cell."""
+    """Table 5's row per algorithm: our means over the complete runs, read from the training
+    episodes and from the mean action, beside the paper's value, rounded as the study's other
+    tables are; an algorithm without runs is an empty cell."""
     rewards = {("ddpg", 0): 337.715573, ("ddpg", 2): 300.0, ("sac", 1): 370.123456}
     monkeypatch.setattr(
         data, "final_reward", lambda config, root=None: rewards.get((config.algorithm, config.seed))
     )
+    returns = {("ddpg", 0): 460.0, ("ddpg", 2): 570.0004, ("sac", 1): 592.5}
+    monkeypatch.setattr(
+        data,
+        "mean_action_reward",
+        lambda config, root=None: returns.get((config.algorithm, config.seed)),
+    )
     table = data.table5("quick", [0, 1, 2]).set_index("algorithm")
     assert table.loc["DDPG", "our_reward"] == 318.858
     assert table.loc["SAC", "our_reward"] == 370.123
+    assert table.loc["DDPG", "our_mean_action_reward"] == 515.0
+    assert table.loc["SAC", "our_mean_action_reward"] == 592.5
     assert pd.isna(table.loc["TD3", "our_reward"])
+    assert pd.isna(table.loc["TD3", "our_mean_action_reward"])
     assert table["seeds"].to_dict() == {"DDPG": 2, "TD3": 0, "SAC": 1}
     assert table.loc["TD3", "paper_reward"] == 7.11

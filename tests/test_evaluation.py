@@ -7,6 +7,7 @@ import re
 import shutil
 import time
 from concurrent.futures import ThreadPoolExecutor
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -17,6 +18,7 @@ from evogait import paper
 from evogait.__main__ import main
 from evogait.learn.config import make_run_config
 from evogait.learn.training import train
+from evogait.sim.env import QuadrupedEnv
 from evogait.sim.measures import (
     average_forward_speed,
     features_passed,
@@ -29,7 +31,7 @@ from evogait.sim.measures import (
 from evogait.sim.robot import GO1
 from evogait.sim.terrain import get_terrain
 from evogait.store import CorruptRunError, RunFolder, write_report_table
-from evogait.study import claims, evaluation
+from evogait.study import claims, data, evaluation
 from evogait.study.data import study_data
 from evogait.study.evaluation import evaluate_run, record_video, walking_test
 
@@ -350,6 +352,53 @@ def test_walking_records_are_kept_in_the_store_and_reused(smoke_store, monkeypat
             evaluation.walking_record(config, root, settings)
     with pytest.raises(ValueError, match="at least 1 episode"):
         evaluation.WalkingTestSettings(episodes=0)
+
+
+def test_a_test_episode_returns_the_rewards_training_would_have_received(smoke_store):
+    """Each episode's return is the sum of the environment's rewards to the same actions,
+    stepped here by hand from the same perturbed start."""
+    root, config = smoke_store
+    record = walking_test(config, root, episodes=2, duration_s=0.4)
+    model, reference = evaluation.load_policy(config, root)
+    for seed, episode in enumerate(record["per_episode"]):
+        env_config = replace(
+            config.env,
+            initial_joint_noise_rad=evaluation.EVALUATION_JOINT_NOISE_RAD,
+            episode_steps=20,
+        )
+        env = QuadrupedEnv(env_config, reference)
+        obs, _ = env.reset(seed=seed)
+        total, done = 0.0, False
+        while not done:
+            action, _ = model.predict(obs, deterministic=True)
+            obs, reward, terminated, truncated, _ = env.step(action)
+            total, done = total + reward, terminated or truncated
+        env.close()
+        assert episode["return"] == pytest.approx(total, abs=1e-4)
+
+
+def test_a_record_without_a_measure_the_caller_reads_is_made_again(smoke_store, tmp_path):
+    """A mean-action test recorded before the test summed the rewards is read as it is by a
+    caller that needs none, and made again, the same but for the return, by one that needs it."""
+    store, config = smoke_store
+    root = shutil.copytree(store, tmp_path / "results")
+    settings = evaluation.MEAN_ACTION_TEST
+    record = evaluation.walking_record(config, root, settings)
+    path = evaluation.walking_folder(config, root) / f"{settings.name(config)}.json"
+    older = json.loads(path.read_text())
+    for episode in older["per_episode"]:
+        del episode["return"]
+    path.write_text(json.dumps(older))
+    assert evaluation.walking_record(config, root, settings, compute=False) == older
+    needs = {"measures": ("return",)}
+    assert evaluation.walking_record(config, root, settings, compute=False, **needs) is None
+    returns = [e["return"] for e in record["per_episode"]]
+    assert data.mean_action_reward(config, root) == pytest.approx(np.mean(returns))
+    assert json.loads(path.read_text())["per_episode"] == record["per_episode"]
+    assert data.study_data("smoke", [0], root).runs["mean_action_reward"].tolist() == [
+        pytest.approx(np.mean(returns))
+    ]
+    assert data.mean_action_reward(make_run_config(1, "flat", 0, "smoke"), root) is None
 
 
 def test_the_walking_table_tests_every_seed_so_the_claims_read_them_all(two_seed_store):

@@ -101,7 +101,7 @@ class ClaimRow:
     interpretations: tuple[int, ...]
     h_reading: str
     aggregate: str
-    success_in_walking_test: str
+    second_reading: str
     position: int
     """The row's place in its table (names a row without a key)."""
 
@@ -149,7 +149,7 @@ def claim_rows(store: Path, profile: str | None) -> list[ClaimRow]:
                     ),
                     h_reading=cell.get("h_reading") or DEFAULT_H_READING,
                     aggregate=cell.get("aggregate", ""),
-                    success_in_walking_test=cell.get("success_in_walking_test", ""),
+                    second_reading=cell.get("second_reading", ""),
                     position=position,
                 )
             )
@@ -524,8 +524,8 @@ def _claim_article(
     ]
     if row.aggregate:
         facts.append(("Across terrains", text(row.aggregate)))
-    if row.success_in_walking_test:
-        facts.append(("Success read on the walking test", text(row.success_in_walking_test)))
+    if row.second_reading:
+        facts.append(("Second reading", text(row.second_reading)))
     if row.h_reading != DEFAULT_H_READING:
         facts.append(("h read as", text(f"a {row.h_reading}'s rise")))
     listed = "".join(f"<tr><th>{html.escape(k)}</th><td>{v}</td></tr>" for k, v in facts)

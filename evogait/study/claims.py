@@ -563,21 +563,35 @@ SUCCESS_KINDS = ("success", "fails_where_ga_succeeds", "success_count_gain")
 """The claim kinds that read a run's success, judged under both of its readings."""
 
 
-def success_in_walking_test(c: paper.Claim, data: StudyData) -> str | None:
-    """For a claim that reads success: its verdict and findings with success read on each
-    run's walking test (``StudyData.with_tested_success``) instead of its training episodes;
-    None for the other claims."""
-    if c.kind not in SUCCESS_KINDS:
+SECOND_READINGS: dict[str, tuple[str, Callable[[StudyData], StudyData]]] = {
+    **{
+        kind: ("success read on the walking test", StudyData.with_tested_success)
+        for kind in SUCCESS_KINDS
+    },
+    "algorithm_order": ("reward read with the mean action", StudyData.with_mean_action_reward),
+}
+"""Claim kind → the other reading of what it measures (its name, the study read that way):
+success on each run's walking test (the policy's mean action) instead of its training
+episodes, and Table 5's reward as the final policy's mean-action return instead of the training
+episodes' (which sample SAC's actions at α = 0.2 and add DDPG's and TD3's noise)."""
+
+
+def second_reading(c: paper.Claim, data: StudyData) -> str | None:
+    """A claim judged again under its kind's other reading (``SECOND_READINGS``): the reading's
+    name, then its verdict and findings; None for a claim read one way."""
+    if c.kind not in SECOND_READINGS:
         return None
-    row = judge(c, data.with_tested_success())
-    return f"{row['verdict']}: {row['ours']}" if row["ours"] else row["verdict"]
+    name, read = SECOND_READINGS[c.kind]
+    row = judge(c, read(data))
+    judged = f"{row['verdict']}: {row['ours']}" if row["ours"] else row["verdict"]
+    return f"{name} — {judged}"
 
 
 def claims_table(profile: str, seeds: Iterable[int], root=None) -> pd.DataFrame:
     """One row per claim of ``paper.CLAIMS``, judged on the store's runs of ``seeds``, then a
     row per stairs claim judged on the runs that read h as a flight's rise (``h_reading``).
-    A claim that reads success is also judged with success read on the walking test
-    (``success_in_walking_test``)."""
+    A claim with a second reading of what it measures is also judged under it
+    (``second_reading``)."""
     data = study_data(profile, seeds, root)
     flight = data.of_h_reading("flight")
     beside = aggregate_notes(aggregates(data))
@@ -586,7 +600,7 @@ def claims_table(profile: str, seeds: Iterable[int], root=None) -> pd.DataFrame:
             **judge(c, data),
             "h_reading": DEFAULT_H_READING,
             "aggregate": beside.get(c.key),
-            "success_in_walking_test": success_in_walking_test(c, data),
+            "second_reading": second_reading(c, data),
         }
         for c in paper.CLAIMS
     ]
@@ -594,7 +608,7 @@ def claims_table(profile: str, seeds: Iterable[int], root=None) -> pd.DataFrame:
         {
             **judge(c, flight),
             "h_reading": "flight",
-            "success_in_walking_test": success_in_walking_test(c, flight),
+            "second_reading": second_reading(c, flight),
         }
         for c in h_reading_claims()
     ]

@@ -117,6 +117,20 @@ def tested_success(config: RunConfig, root=None) -> bool | None:
     return None if record is None else _success_in_test(record, config)
 
 
+def mean_action_reward(config: RunConfig, root=None, compute: bool = True) -> float | None:
+    """The final policy's return taking its mean action: the mean over
+    ``evaluation.MEAN_ACTION_TEST``'s 5 episodes of a training episode's length, the training
+    episodes' return without the exploration they sample (Table 5's second reading); the test
+    run and recorded when missing unless ``compute`` is False; None for a run that is not
+    complete or, without ``compute``, not yet tested."""
+    from evogait.study.evaluation import MEAN_ACTION_TEST, walking_record
+
+    if not RunFolder(root, config.run_id).complete:
+        return None
+    record = walking_record(config, root, MEAN_ACTION_TEST, compute=compute, measures=("return",))
+    return None if record is None else float(np.mean([e["return"] for e in record["per_episode"]]))
+
+
 def _success_in_test(record: dict[str, Any], config: RunConfig) -> bool:
     survived = 1 - record["falls"] / record["episodes"]
     return _succeeds(survived, record["mean_speed_m_s"], config)
@@ -236,17 +250,23 @@ def _constituent_shares(e: pd.DataFrame, window_steps: int, bins: int = 20) -> p
 
 
 def table5(profile: str, seeds: Iterable[int], root=None) -> pd.DataFrame:
-    """Table 5: final reward of DDPG, TD3 and SAC in group 2 on flat ground, ours beside the
-    paper's, mean over the seeds that exist (rounded as the study's other tables are)."""
+    """Table 5: the reward of DDPG, TD3 and SAC in group 2 on flat ground, the paper's beside
+    ours read two ways, each a mean over the seeds whose runs are complete: the final reward
+    (training episodes, interpretation 38) and the final policy's mean-action return
+    (``mean_action_reward``, its test run when missing); rounded as the study's other tables
+    are."""
     seeds = list(seeds)
     rows = []
     for algorithm in ("ddpg", "td3", "sac"):
         values = final_rewards(2, "flat", profile, seeds, root, algorithm=algorithm)
+        configs = [make_run_config(2, "flat", s, profile, algorithm=algorithm) for s in seeds]
+        returns = [r for c in configs if (r := mean_action_reward(c, root)) is not None]
         rows.append(
             {
                 "algorithm": algorithm.upper(),
                 "paper_reward": paper.TABLE5_REWARDS[algorithm],
                 "our_reward": float(np.mean(values)) if values else None,
+                "our_mean_action_reward": float(np.mean(returns)) if returns else None,
                 "seeds": len(values),
                 "profile": profile,
             }
@@ -264,6 +284,7 @@ RUN_COLUMNS = (
     "reward_ceiling",
     "success",
     "tested_success",
+    "mean_action_reward",
     "final_fitness",
     "fitness_ceiling",
     "early_largest",
@@ -325,6 +346,14 @@ class StudyData:
         runs = tested.assign(success=tested["tested_success"].astype(bool))
         return StudyData(self.profile, runs, self.walks, self.parallel)
 
+    def with_mean_action_reward(self) -> StudyData:
+        """The runs with their final reward read as the final policy's mean-action return
+        (``mean_action_reward``) in place of their training episodes'; a run without that
+        record is left out."""
+        tested = self.runs.dropna(subset=["mean_action_reward"])
+        runs = tested.assign(final_reward=tested["mean_action_reward"].astype(float))
+        return StudyData(self.profile, runs, self.walks, self.parallel)
+
     def of_h_reading(self, reading: str) -> StudyData:
         """The study under one h reading (``read_under``): the runs and walks of that reading,
         and of the default one on the terrains h does not shape, labelled as the default
@@ -358,6 +387,7 @@ def _run_row(config: RunConfig, root) -> dict[str, Any] | None:
         "reward_ceiling": reward_ceiling(config),
         "success": _success(episodes, config),
         "tested_success": tested_success(config, root),
+        "mean_action_reward": mean_action_reward(config, root, compute=False),
         "final_fitness": final_fitness(folder),
         "fitness_ceiling": None if fitness_steps is None else reward_ceiling(config, fitness_steps),
         "early_largest": None if shares.empty else shares.iloc[0].idxmax(),

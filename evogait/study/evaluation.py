@@ -190,17 +190,18 @@ def _episode(
     frames: list[tuple[float, np.ndarray]] = []
     try:
         obs, info = env.reset(seed=seed)
-        trace: dict[str, list] = {k: [] for k in (*TRACE_KEYS, "com_position_m")}
+        trace: dict[str, list] = {k: [] for k in (*TRACE_KEYS, "com_position_m", "reward")}
         start = info["base_position_m"].copy()
         reason = None
         for step in range(steps):
             if render_every and step % render_every == 0:
                 frames.append((step * env_config.control_period_s, env.render()))
             action, _ = model.predict(obs, deterministic=True)
-            obs, _, terminated, truncated, info = env.step(action)
+            obs, reward, terminated, truncated, info = env.step(action)
             for k in TRACE_KEYS:
                 trace[k].append(info[k])
             trace["com_position_m"].append(env.centre_of_mass_m())
+            trace["reward"].append(reward)
             if terminated or truncated:
                 reason = info["termination_reason"]
                 if render_every and terminated:
@@ -218,7 +219,8 @@ def rollout(
     model, reference, env_config: EnvConfig, steps: int, seed: int = 0
 ) -> dict[str, np.ndarray]:
     """One deterministic episode of ``steps`` control steps (or until it ends), per-step traces:
-    the ``TRACE_KEYS`` of the environment's ``info`` and the body's ``com_position_m``."""
+    the ``TRACE_KEYS`` of the environment's ``info``, the body's ``com_position_m`` and the
+    step's ``reward`` (Table 1's sum, as training receives it)."""
     return _episode(model, reference, env_config, steps, seed)[0]
 
 
@@ -239,7 +241,8 @@ def walking_test(
     """The criterion for "it walks": deterministic policy episodes of ``duration_s`` at the
     run's desired speed, each from a differently perturbed standing pose (episode ``i`` uses
     seed ``first_seed + i``, so two runs tested alike meet the same pushes); falls, speed, mean
-    power (Eq. (12)) and mean WSM. ``pushes`` (None: the run's own setting) switches §4.6's
+    power (Eq. (12)), mean WSM and each episode's ``return`` (its rewards' sum, as a training
+    episode's). ``pushes`` (None: the run's own setting) switches §4.6's
     pushes; ``conditions`` change the environment (``EnvConfig.varied``: a terrain, a joint
     noise, a ``Variation``) for a test outside the training conditions. With
     ``sampled_actions`` the policy samples its actions as in training (``SampledActions``;
@@ -255,7 +258,8 @@ def walking_test(
         with torch.random.fork_rng():
             torch.manual_seed(seed)
             trace = rollout(actor, reference, env_config, steps, seed=seed)
-        measures.append(walking_measures(trace, terrain))
+        episode_return = float(trace["reward"].sum())
+        measures.append({**walking_measures(trace, terrain), "return": episode_return})
     speeds = [m["average_speed_m_s"] for m in measures]
     per_episode = (
         "distance_m",
@@ -264,6 +268,7 @@ def walking_test(
         "mean_wsm_m",
         "fell",
         "termination_reason",
+        "return",
         *FEATURE_COUNTS,
     )
     return {
@@ -374,21 +379,30 @@ def walking_record(
     root=None,
     settings: WalkingTestSettings = ...,
     compute: Literal[True] = ...,
+    measures: tuple[str, ...] = ...,
 ) -> dict[str, Any]: ...
 @overload
 def walking_record(
-    config: RunConfig, root=None, settings: WalkingTestSettings = ..., *, compute: bool
+    config: RunConfig,
+    root=None,
+    settings: WalkingTestSettings = ...,
+    *,
+    compute: bool,
+    measures: tuple[str, ...] = ...,
 ) -> dict[str, Any] | None: ...
 def walking_record(
     config: RunConfig,
     root=None,
     settings: WalkingTestSettings = STUDY_WALKING_TEST,
     compute: bool = True,
+    measures: tuple[str, ...] = (),
 ) -> dict[str, Any] | None:
     """The walking test of a complete run under ``settings``, from its record in the store, or
     run and recorded (atomically) when missing or made with another policy; with
     ``compute=False`` None instead of running it (and for a run that is not complete). A record
-    is stale when made with another policy or on another geometry of the test's terrain."""
+    is stale when made with another policy or on another geometry of the test's terrain, or when
+    an episode lacks one of the per-episode ``measures`` the caller reads (a record made before
+    the test took it: ``return``)."""
     folder = walking_folder(config, root)
     path = folder / f"{settings.name(config)}.json"
     if not compute and not RunFolder(root, config.run_id).complete:
@@ -403,6 +417,7 @@ def walking_record(
             isinstance(record, dict)
             and record.get("policy_sha256") == digest
             and record.get("terrain_sha256") == made_on
+            and all(set(measures) <= set(e) for e in record.get("per_episode", []))
         )
         return record if valid else None
 
