@@ -491,6 +491,7 @@ def test_the_algorithm_order_is_read_again_on_the_mean_action_return():
     second = claims.second_reading(c, study)
     assert second.startswith("reward read with the mean action — reproduced (2 seeds: indicative)")
     assert "SAC > DDPG: 591.0 vs 471.0; gain ÷ ceiling 675: +0.178" in second
+    assert second.endswith("DDPG > TD3: 470.5 vs 300.5; gain ÷ ceiling 675: +0.252, n=2")
 
 
 @pytest.mark.parametrize(

@@ -371,7 +371,8 @@ def test_a_test_episode_returns_the_rewards_training_would_have_received(smoke_s
         total, done = 0.0, False
         while not done:
             action, _ = model.predict(obs, deterministic=True)
-            obs, reward, terminated, truncated, _ = env.step(action)
+            obs, reward, terminated, truncated, info = env.step(action)
+            assert reward == pytest.approx(sum(info["reward_terms"].values()))  # Table 1's sum
             total, done = total + reward, terminated or truncated
         env.close()
         assert episode["return"] == pytest.approx(total, abs=1e-4)
@@ -390,6 +391,7 @@ def test_a_record_without_a_measure_the_caller_reads_is_made_again(smoke_store, 
         del episode["return"]
     path.write_text(json.dumps(older))
     assert evaluation.walking_record(config, root, settings, compute=False) == older
+    assert evaluation.walking_record(config, root, settings) == older  # not made again
     needs = {"measures": ("return",)}
     assert evaluation.walking_record(config, root, settings, compute=False, **needs) is None
     returns = [e["return"] for e in record["per_episode"]]

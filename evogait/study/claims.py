@@ -439,7 +439,9 @@ def _per_seed(walks: pd.DataFrame, measure: str) -> list[np.ndarray]:
 
 
 def judge_algorithm_order(c: paper.Claim, data: StudyData) -> list[Part]:
-    """SAC beats DDPG and DDPG beats TD3 in final reward (group 2, flat), paired over seeds."""
+    """SAC beats DDPG and DDPG beats TD3 in the runs' ``final_reward`` (group 2, flat), paired
+    over seeds: the training episodes' return, or the mean action's where the study is read so
+    (``StudyData.with_mean_action_reward``)."""
     order = ("sac", "ddpg", "td3")
     return [
         _gain_part(

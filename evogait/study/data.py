@@ -16,7 +16,7 @@ Definitions used throughout (also in docs/interpretations.md):
 from __future__ import annotations
 
 import itertools
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -74,13 +74,18 @@ def final_reward(config: RunConfig, root=None) -> float | None:
     return None if episodes is None else _final_reward(episodes, config)
 
 
-def final_rewards(
-    group: int, terrain: str, profile: str, seeds: Iterable[int], root=None, **choices
+def over_seeds(
+    read: Callable[[RunConfig, Any], float | None],
+    group: int,
+    terrain: str,
+    profile: str,
+    seeds: Iterable[int],
+    root=None,
+    **choices,
 ) -> list[float]:
-    """The final rewards of the given seeds' complete runs, in seed order."""
-    found = [
-        final_reward(make_run_config(group, terrain, s, profile, **choices), root) for s in seeds
-    ]
+    """A value of the given seeds' runs, in seed order: ``read(config, root)`` of each (None
+    for a run without it, left out)."""
+    found = [read(make_run_config(group, terrain, s, profile, **choices), root) for s in seeds]
     return [v for v in found if v is not None]
 
 
@@ -88,7 +93,7 @@ def mean_final_reward(
     group: int, terrain: str, profile: str, seeds: Iterable[int], root=None, **choices
 ) -> float | None:
     """The mean final reward over the given seeds' complete runs; None when none is complete."""
-    values = final_rewards(group, terrain, profile, seeds, root, **choices)
+    values = over_seeds(final_reward, group, terrain, profile, seeds, root, **choices)
     return float(np.mean(values)) if values else None
 
 
@@ -119,10 +124,13 @@ def tested_success(config: RunConfig, root=None) -> bool | None:
 
 def mean_action_reward(config: RunConfig, root=None, compute: bool = True) -> float | None:
     """The final policy's return taking its mean action: the mean over
-    ``evaluation.MEAN_ACTION_TEST``'s 5 episodes of a training episode's length, the training
-    episodes' return without the exploration they sample (Table 5's second reading); the test
-    run and recorded when missing unless ``compute`` is False; None for a run that is not
-    complete or, without ``compute``, not yet tested."""
+    ``evaluation.MEAN_ACTION_TEST``'s 5 episodes of a quick or paper training episode's 500
+    steps, the training episodes' return without the exploration they sample (Table 5's second
+    reading; the test starts from perturbed standing poses, training from the standing pose);
+    the test run and recorded when missing or made before it summed the rewards, unless
+    ``compute`` is False; None for a run that is not complete or, without ``compute``, without
+    such a record. The claims read it without ``compute``: notebook 12 records it for Table
+    5's runs before notebook 99 renders (``pipeline.ANALYSIS_NOTEBOOKS``)."""
     from evogait.study.evaluation import MEAN_ACTION_TEST, walking_record
 
     if not RunFolder(root, config.run_id).complete:
@@ -258,9 +266,10 @@ def table5(profile: str, seeds: Iterable[int], root=None) -> pd.DataFrame:
     seeds = list(seeds)
     rows = []
     for algorithm in ("ddpg", "td3", "sac"):
-        values = final_rewards(2, "flat", profile, seeds, root, algorithm=algorithm)
-        configs = [make_run_config(2, "flat", s, profile, algorithm=algorithm) for s in seeds]
-        returns = [r for c in configs if (r := mean_action_reward(c, root)) is not None]
+        values, returns = (
+            over_seeds(read, 2, "flat", profile, seeds, root, algorithm=algorithm)
+            for read in (final_reward, mean_action_reward)
+        )
         rows.append(
             {
                 "algorithm": algorithm.upper(),
@@ -320,7 +329,8 @@ class StudyData:
 
     ``runs``: one row per complete run (``RUN_KEYS``, ``RUN_COLUMNS``).
     ``walks``: one row per walking-test episode (``RUN_KEYS``, ``WALK_COLUMNS`` and the counts
-    of terrain features passed, ``measures.FEATURE_COUNTS``).
+    of terrain features passed, ``measures.FEATURE_COUNTS``; and the episode's ``return`` where
+    its record was made after the test summed the rewards: no judge reads it).
     ``parallel``: §4.7's measurement per terrain ({"single_s", "parallel_s", "agents"}).
     """
 

@@ -352,8 +352,12 @@ STUDY_WALKING_TEST = WalkingTestSettings(10, paper.WALKING_WINDOW_S)
 STUDY_PUSH_TEST = replace(STUDY_WALKING_TEST, pushes=True)
 """The same with pushes, met alike by the policies trained with and without them."""
 TRAINING_EPISODE_S = EnvConfig().episode_steps * EnvConfig().control_period_s
-"""A training episode's length (500 control steps of 0.02 s), the span of the action tests."""
+"""A quick or paper training episode's length (500 control steps of 0.02 s; the smoke
+profile's are shorter), the span of the action tests."""
 MEAN_ACTION_TEST = WalkingTestSettings(5, TRAINING_EPISODE_S)
+"""5 episodes of a training episode's length with the policy's mean action: what its training
+episodes would measure without their exploration (``data.action_readings``,
+``data.mean_action_reward``)."""
 SAMPLED_ACTION_TEST = replace(MEAN_ACTION_TEST, sampled_actions=True)
 """The same episodes with the actions sampled as in training: beside ``MEAN_ACTION_TEST``, what
 the final window's training episodes measure of a policy (``action_readings``)."""
@@ -398,7 +402,7 @@ def walking_record(
     measures: tuple[str, ...] = (),
 ) -> dict[str, Any] | None:
     """The walking test of a complete run under ``settings``, from its record in the store, or
-    run and recorded (atomically) when missing or made with another policy; with
+    run and recorded (atomically) when missing or stale; with
     ``compute=False`` None instead of running it (and for a run that is not complete). A record
     is stale when made with another policy or on another geometry of the test's terrain, or when
     an episode lacks one of the per-episode ``measures`` the caller reads (a record made before
@@ -417,7 +421,9 @@ def walking_record(
             isinstance(record, dict)
             and record.get("policy_sha256") == digest
             and record.get("terrain_sha256") == made_on
-            and all(set(measures) <= set(e) for e in record.get("per_episode", []))
+            and isinstance(episodes := record.get("per_episode"), list)
+            and len(episodes) == settings.episodes
+            and all(set(measures) <= set(e) for e in episodes)
         )
         return record if valid else None
 
@@ -450,7 +456,8 @@ def walking_trace(
     """``evaluate_run``'s trace of a complete run (seed 0), from the store when it holds one of
     the same policy, final reference and settings, else simulated and written there
     (``walking_folder``); with ``reference_only``, that of its final reference alone
-    (``ZeroResidual``)."""
+    (``ZeroResidual``). A trace stored before ``rollout`` recorded the step's reward has no
+    ``reward``."""
     resolved = config.env.pushes if pushes is None else pushes
     folder = walking_folder(config, root)
     alone = "-reference_only" if reference_only else ""
