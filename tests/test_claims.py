@@ -80,6 +80,12 @@ def _judge(key, runs=(), walks=(), parallel=None):
     return claims.judge(paper.claim(key), data)
 
 
+def _read_twice(key, runs):
+    """A claim's verdict on hand-made runs and its second reading (``claims.second_reading``)."""
+    c, data = paper.claim(key), StudyData("quick", pd.DataFrame(list(runs)))
+    return claims.judge(c, data)["verdict"], claims.second_reading(c, data)
+
+
 def _rewards(key_groups, terrain, new, old, **extra):
     g_new, g_old = key_groups
     return [_run(g_new, terrain, s, final_reward=v, **extra) for s, v in enumerate(new)] + [
@@ -143,14 +149,13 @@ def test_success_is_read_again_on_the_walking_test_of_each_run_tested():
         for s in range(3)
     ]
     runs[-1]["tested_success"] = None
-    c = paper.claim("group2_succeeds_complex")
-    study = StudyData("quick", pd.DataFrame(runs))
-    assert claims.judge(c, study)["verdict"] == "reproduced"
-    tested = claims.second_reading(c, study)
+    verdict, tested = _read_twice("group2_succeeds_complex", runs)
+    assert verdict == "reproduced"
     assert tested.startswith(
         "success read on the walking test — contradicted (2 seeds: indicative): slope_15: 0/3"
     )
     assert tested.endswith("upstairs_downslope: 0/2 seeds succeed")
+    study = StudyData("quick", pd.DataFrame(runs))
     assert claims.second_reading(paper.claim("reference_gain_flat"), study) is None
 
 
@@ -485,10 +490,8 @@ def test_the_algorithm_order_is_read_again_on_the_mean_action_return():
         for s in range(3)
     ]
     runs[-1]["mean_action_reward"] = None
-    c = paper.claim("algorithm_order")
-    study = StudyData("quick", pd.DataFrame(runs))
-    assert claims.judge(c, study)["verdict"] == "contradicted"
-    second = claims.second_reading(c, study)
+    verdict, second = _read_twice("algorithm_order", runs)
+    assert verdict == "contradicted"
     assert second.startswith("reward read with the mean action — reproduced (2 seeds: indicative)")
     assert "SAC > DDPG: 591.0 vs 471.0; gain ÷ ceiling 675: +0.178" in second
     assert second.endswith("DDPG > TD3: 470.5 vs 300.5; gain ÷ ceiling 675: +0.252, n=2")

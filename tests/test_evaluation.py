@@ -360,12 +360,10 @@ def test_a_test_episode_returns_the_rewards_training_would_have_received(smoke_s
     root, config = smoke_store
     record = walking_test(config, root, episodes=2, duration_s=0.4)
     model, reference = evaluation.load_policy(config, root)
+    env_config = replace(
+        config.env, initial_joint_noise_rad=evaluation.EVALUATION_JOINT_NOISE_RAD, episode_steps=20
+    )
     for seed, episode in enumerate(record["per_episode"]):
-        env_config = replace(
-            config.env,
-            initial_joint_noise_rad=evaluation.EVALUATION_JOINT_NOISE_RAD,
-            episode_steps=20,
-        )
         env = QuadrupedEnv(env_config, reference)
         obs, _ = env.reset(seed=seed)
         total, done = 0.0, False
