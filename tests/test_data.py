@@ -26,6 +26,36 @@ def test_final_window_keeps_late_uncut_episodes():
     assert list(window["return"]) == [3.0, 4.0]
 
 
+def test_the_late_rise_is_the_final_window_over_the_one_before_it():
+    """A quick run: 150k steps, windows of 30k; the ceiling 675 (500 steps at 0.5 m/s)."""
+    config = make_run_config(2, "flat", 0, "quick")
+    episodes = pd.DataFrame(
+        {
+            "end_step": [60_000, 100_000, 110_000, 130_000, 140_000, 150_000],
+            "termination_reason": ["timeout", "timeout", "cut", "fall", "timeout", "timeout"],
+            "return": [0.0, 100.0, 999.0, 200.0, 300.0, 400.0],
+        }
+    )
+    before = data.final_window(episodes, config.schedule.total_steps, earlier=1)
+    assert list(before["return"]) == [100.0]  # (90k, 120k], the cut episode left out
+    assert data._late_rise(episodes, config) == pytest.approx((300.0 - 100.0) / 675)
+
+
+def test_late_rises_rank_the_kinds_of_run_still_learning_first():
+    kinds = {"h_reading": "riser", "algorithm": "sac", "desired_speed_m_s": 0.5, "pushes": False}
+    runs = pd.DataFrame(
+        [
+            {"group": 1, "terrain": "flat", "seed": 0, "late_rise": 0.01, **kinds},
+            {"group": 1, "terrain": "flat", "seed": 1, "late_rise": 0.03, **kinds},
+            {"group": 1, "terrain": "up_downslope", "seed": 0, "late_rise": 0.12, **kinds},
+        ]
+    )
+    rises = data.late_rises(runs)
+    assert list(rises["terrain"]) == ["up_downslope", "flat"]
+    assert rises.iloc[1][["seeds", "mean_late_rise", "max_late_rise"]].tolist() == [2, 0.02, 0.03]
+    assert data.late_rises(runs.iloc[:0]).empty
+
+
 def test_fig11_reads_the_first_fifth_of_the_steps():
     """Fig. 11's data are "the first 200,000 training steps" of 1M: 30,000 of a quick run."""
     config = make_run_config(2, "flat", 0, "quick")

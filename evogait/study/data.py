@@ -57,15 +57,26 @@ def run_episodes(config: RunConfig, root=None) -> pd.DataFrame | None:
     )
 
 
-def final_window(episodes: pd.DataFrame, total_steps: int) -> pd.DataFrame:
-    """Episodes ending in the last ``FINAL_WINDOW`` of training, cut episodes excluded."""
-    late = episodes["end_step"] > (1 - FINAL_WINDOW) * total_steps
+def final_window(episodes: pd.DataFrame, total_steps: int, earlier: int = 0) -> pd.DataFrame:
+    """Episodes ending in the last ``FINAL_WINDOW`` of training (or in the window of the same
+    length ``earlier`` windows before it), cut episodes excluded."""
+    end = (1 - earlier * FINAL_WINDOW) * total_steps
+    steps = episodes["end_step"]
+    late = (steps > end - FINAL_WINDOW * total_steps) & (steps <= end)
     window = episodes[late & (episodes["termination_reason"] != "cut")]
     return window if len(window) else episodes[late]
 
 
 def _final_reward(episodes: pd.DataFrame, config: RunConfig) -> float:
     return float(final_window(episodes, config.schedule.total_steps)["return"].mean())
+
+
+def _late_rise(episodes: pd.DataFrame, config: RunConfig) -> float:
+    """How much a run was still learning when its budget ran out: its final reward less the
+    mean return of the window before the final one, in units of the reward ceiling. A rise
+    near ``claims.MIN_EFFECT`` (0.05) says that a larger budget could move a verdict on it."""
+    before = final_window(episodes, config.schedule.total_steps, earlier=1)["return"].mean()
+    return float((_final_reward(episodes, config) - before) / reward_ceiling(config))
 
 
 def final_reward(config: RunConfig, root=None) -> float | None:
@@ -378,6 +389,24 @@ class StudyData:
         return StudyData(self.profile, only(self.runs), only(self.walks), {})
 
 
+LATE_RISE_KINDS = ("group", "terrain", "h_reading", "algorithm", "desired_speed_m_s", "pushes")
+"""What one kind of run is, over its seeds: the columns of ``late_rises``' rows."""
+
+
+def late_rises(runs: pd.DataFrame) -> pd.DataFrame:
+    """Whether each kind of run of ``StudyData.runs`` had levelled off when its budget ran out:
+    its seeds' late rises (``_late_rise``, of the reward ceiling), their mean and largest, the
+    kinds still rising most first."""
+    if runs.empty:
+        return pd.DataFrame(columns=[*LATE_RISE_KINDS, "seeds", "mean_late_rise", "max_late_rise"])
+    table = (
+        runs.groupby(list(LATE_RISE_KINDS))["late_rise"]
+        .agg(seeds="count", mean_late_rise="mean", max_late_rise="max")
+        .reset_index()
+    )
+    return table.sort_values("mean_late_rise", ascending=False, ignore_index=True).round(3)
+
+
 def parallel_table_path(profile: str, root=None) -> Path:
     """Where §4.7's measurement of a profile is recorded."""
     return results_root(root) / "tables" / f"parallel_{profile}.json"
@@ -395,6 +424,7 @@ def _run_row(config: RunConfig, root) -> dict[str, Any] | None:
         "run_id": config.run_id,
         "final_reward": _final_reward(episodes, config),
         "reward_ceiling": reward_ceiling(config),
+        "late_rise": _late_rise(episodes, config),
         "success": _success(episodes, config),
         "tested_success": tested_success(config, root),
         "mean_action_reward": mean_action_reward(config, root, compute=False),
@@ -486,6 +516,7 @@ RUNS_TABLE_COLUMNS = (
     "wall_time_s",
     "final_reward",
     "of_ceiling",
+    "late_rise",
     "success",
 )
 """The columns of ``runs_table`` that every complete run has (the walking test's follow)."""
@@ -494,9 +525,9 @@ RUNS_TABLE_COLUMNS = (
 def runs_table(profile: str, seeds: Iterable[int], root=None) -> pd.DataFrame:
     """One row per complete run of the study grid, in the grid's order: what it is; the commits
     and machines of its training sessions and its wall time; its final reward (of the reward
-    ceiling) and success; and its walking test of ``evaluation.RUN_WALKING_TEST`` where
-    recorded (falls, mean speed, distance range, power, the risers and slopes passed, and the
-    success read on it)."""
+    ceiling), its late rise (``_late_rise``) and success; and its walking test of
+    ``evaluation.RUN_WALKING_TEST`` where recorded (falls, mean speed, distance range, power,
+    the risers and slopes passed, and the success read on it)."""
     from evogait.study.evaluation import RUN_WALKING_TEST, walking_record
 
     rows = []
@@ -520,6 +551,7 @@ def runs_table(profile: str, seeds: Iterable[int], root=None) -> pd.DataFrame:
             provenance.get("wall_time_s"),
             final,
             final / reward_ceiling(config),
+            _late_rise(episodes, config),
             _success(episodes, config),
         )
         entry: dict[str, Any] = dict(zip(RUNS_TABLE_COLUMNS, values, strict=True))
