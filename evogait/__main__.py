@@ -261,6 +261,8 @@ def main(argv: list[str] | None = None) -> int:
                     print(f"{'':<40}   ours: {row.ours}")
                     if isinstance(second := row.second_reading, str):
                         print(f"{'':<40}   {second}")
+                    if isinstance(rising := row.still_learning, str):
+                        print(f"{'':<40}   still learning at the end: {rising}")
         elif args.command == "report":
             from evogait.study.report import build_report
 

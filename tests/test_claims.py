@@ -27,7 +27,7 @@ def test_claims_on_an_empty_store_are_not_yet_run(tmp_path):
     assert list(table["h_reading"]) == ["riser"] * len(paper.CLAIMS) + ["flight"] * len(flight)
     assert set(table["verdict"]) == {"not yet run"}
     columns = {"claim", "where", "paper", "ours", "profile", "seeds", "verdict", "shown_in", "key"}
-    columns |= {"h_reading", "aggregate", "interpretations", "second_reading"}
+    columns |= {"h_reading", "aggregate", "interpretations", "second_reading", "still_learning"}
     assert columns == set(table)
     riser = slice(len(paper.CLAIMS))
     read_twice = [paper.claim(k).kind in claims.SECOND_READINGS for k in table["key"][riser]]
@@ -35,6 +35,7 @@ def test_claims_on_an_empty_store_are_not_yet_run(tmp_path):
     second = table.set_index("key")["second_reading"]
     assert second["group2_succeeds_complex"] == "success read on the walking test — not yet run"
     assert second["algorithm_order"] == "reward read with the mean action — not yet run"
+    assert table["still_learning"].isna().all()
     row = table.set_index("key").loc["observation_gain_flat"]
     assert row["shown_in"] == "figures/fig5b_quick.png;notebooks/05_training_rewards_quick.ipynb"
     assert row["interpretations"] == "8;38;40"
@@ -84,6 +85,27 @@ def _read_twice(key, runs):
     """A claim's verdict on hand-made runs and its second reading (``claims.second_reading``)."""
     c, data = paper.claim(key), StudyData("quick", pd.DataFrame(list(runs)))
     return claims.judge(c, data)["verdict"], claims.second_reading(c, data)
+
+
+def test_a_claim_names_the_runs_behind_it_still_learning_when_their_budget_ran_out():
+    """``claims.still_learning``: the kinds of run its judge reads whose late rise (the mean over
+    their seeds) reaches the minimum effect, with what differs from Fig. 5's runs."""
+    runs = [_run(1, "up_downslope", s, late_rise=r) for s, r in enumerate((0.10, 0.12, 0.14))]
+    runs += [_run(2, "up_downslope", s, late_rise=0.01) for s in range(3)]
+    runs += [_run(2, "flat", s, late_rise=0.0) for s in range(3)]
+    runs += [_run(2, "flat", s, algorithm="ddpg", late_rise=0.2) for s in range(3)]
+    runs += [_run(2, "upslope_downstairs", s, late_rise=0.09) for s in range(3)]
+    study = StudyData("quick", pd.DataFrame(runs))
+    after = ": of the reward ceiling, over the last fifth of training"
+    everywhere = claims.still_learning(paper.claim("reference_gain_everywhere"), study)
+    rising = "group 1 on up_downslope +0.120 (3 seeds); group 2 on upslope_downstairs +0.090"
+    assert everywhere == f"{rising} (3 seeds){after}"  # the kinds still rising most first
+    assert claims.still_learning(paper.claim("reference_gain_flat"), study) is None
+    order = claims.still_learning(paper.claim("algorithm_order"), study)
+    assert order == f"group 2 on flat, DDPG +0.200 (3 seeds){after}"
+    walks = claims.still_learning(paper.claim("walks_upslope_downstairs"), study)
+    assert walks == f"group 2 on upslope_downstairs +0.090 (3 seeds){after}"
+    assert claims.still_learning(paper.claim("reward_constituents"), study) is None  # early shares
 
 
 def _rewards(key_groups, terrain, new, old, **extra):

@@ -102,6 +102,7 @@ class ClaimRow:
     h_reading: str
     aggregate: str
     second_reading: str
+    still_learning: str
     position: int
     """The row's place in its table (names a row without a key)."""
 
@@ -150,6 +151,7 @@ def claim_rows(store: Path, profile: str | None) -> list[ClaimRow]:
                     h_reading=cell.get("h_reading") or DEFAULT_H_READING,
                     aggregate=cell.get("aggregate", ""),
                     second_reading=cell.get("second_reading", ""),
+                    still_learning=cell.get("still_learning", ""),
                     position=position,
                 )
             )
@@ -526,6 +528,8 @@ def _claim_article(
         facts.append(("Across terrains", text(row.aggregate)))
     if row.second_reading:
         facts.append(("Second reading", text(row.second_reading)))
+    if row.still_learning:
+        facts.append(("Still learning at the end", text(row.still_learning)))
     if row.h_reading != DEFAULT_H_READING:
         facts.append(("h read as", text(f"a {row.h_reading}'s rise")))
     listed = "".join(f"<tr><th>{html.escape(k)}</th><td>{v}</td></tr>" for k, v in facts)

@@ -8,6 +8,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import replace
+from itertools import product
 from typing import Any
 
 import numpy as np
@@ -16,7 +17,7 @@ import pandas as pd
 from evogait import paper
 from evogait.paper import FIG5_TERRAINS
 from evogait.sim.terrain import DEFAULT_H_READING, get_terrain, shaped_by_h
-from evogait.study.data import StudyData, study_data
+from evogait.study.data import StudyData, late_rises, study_data
 from evogait.study.experiments import H_READING_TERRAINS
 from evogait.study.stats import (
     MIN_SEEDS,
@@ -108,18 +109,20 @@ PARALLEL_HALVED = 0.6
 PARALLEL_NO_GAIN = 0.95
 
 
+DEFAULT_SETTINGS: dict[str, Any] = {
+    "algorithm": "sac",
+    "desired_speed_m_s": 0.5,
+    "pushes": False,
+    "h_reading": DEFAULT_H_READING,
+}
+"""The run settings a claim reads unless its kind says otherwise (Fig. 5's runs)."""
+
+
 def _select(table: pd.DataFrame, **keys) -> pd.DataFrame:
-    """Rows of a runs/walks table whose ``RUN_KEYS`` match (defaults: SAC, 0.5 m/s, no pushes,
-    h read as one riser)."""
+    """Rows of a runs/walks table whose ``RUN_KEYS`` match (defaults: ``DEFAULT_SETTINGS``)."""
     if table.empty:
         return table
-    keys = {
-        "algorithm": "sac",
-        "desired_speed_m_s": 0.5,
-        "pushes": False,
-        "h_reading": DEFAULT_H_READING,
-        **keys,
-    }
+    keys = {**DEFAULT_SETTINGS, **keys}
     mask = np.ones(len(table), dtype=bool)
     for k, v in keys.items():
         column = table[k].to_numpy()
@@ -438,11 +441,15 @@ def _per_seed(walks: pd.DataFrame, measure: str) -> list[np.ndarray]:
     return [g[measure].dropna().to_numpy() for _, g in walks.groupby("seed")]
 
 
+ALGORITHM_ORDER = ("sac", "ddpg", "td3")
+"""Table 5's order, best first."""
+
+
 def judge_algorithm_order(c: paper.Claim, data: StudyData) -> list[Part]:
     """SAC beats DDPG and DDPG beats TD3 in the runs' ``final_reward`` (group 2, flat), paired
     over seeds: the training episodes' return, or the mean action's where the study is read so
     (``StudyData.with_mean_action_reward``)."""
-    order = ("sac", "ddpg", "td3")
+    order = ALGORITHM_ORDER
     return [
         _gain_part(
             f"{a.upper()} > {b.upper()}",
@@ -589,11 +596,70 @@ def second_reading(c: paper.Claim, data: StudyData) -> str | None:
     return f"{name} — {judged}"
 
 
+SETTINGS_READ: dict[str, dict[str, tuple[Any, ...]]] = {
+    "algorithm_order": {"algorithm": ALGORITHM_ORDER},
+    "speed_tracking": {"desired_speed_m_s": tuple(paper.AVERAGE_SPEEDS_M_S)},
+    "speed_trend": {"desired_speed_m_s": tuple(paper.AVERAGE_SPEEDS_M_S)},
+    "push_stability": {"pushes": (False, True)},
+}
+"""Claim kind → the run settings its judge reads besides ``DEFAULT_SETTINGS``."""
+
+
+READS_NO_RUNS_END = ("parallel_speedup", "reward_constituents")
+"""Claim kinds that read nothing of how a run ended: §4.7's wall times, Fig. 11's shares."""
+
+
+def runs_read(c: paper.Claim, data: StudyData) -> pd.DataFrame:
+    """The rows of ``data.runs`` that a claim is judged on: its groups on its terrains, under
+    each of the settings its kind reads (``SETTINGS_READ``)."""
+    varied = SETTINGS_READ.get(c.kind, {})
+    settings = [dict(zip(varied, values, strict=True)) for values in product(*varied.values())]
+    return pd.concat(
+        [
+            _select(data.runs, group=g, terrain=t, **chosen)
+            for g in c.groups
+            for t in c.terrains
+            for chosen in settings
+        ]
+    )
+
+
+def _kind_label(kind: Any) -> str:
+    """A kind of run (a row of ``data.late_rises``) in words: what differs from Fig. 5's runs."""
+    words = [f"group {kind.group} on {kind.terrain}"]
+    if kind.algorithm != DEFAULT_SETTINGS["algorithm"]:
+        words.append(kind.algorithm.upper())
+    if not math.isclose(kind.desired_speed_m_s, DEFAULT_SETTINGS["desired_speed_m_s"]):
+        words.append(f"{kind.desired_speed_m_s:g} m/s")
+    if kind.pushes:
+        words.append("with pushes")
+    return ", ".join(words)
+
+
+def still_learning(c: paper.Claim, data: StudyData) -> str | None:
+    """The kinds of run a claim is judged on whose reward still rose by ``MIN_EFFECT`` of the
+    ceiling over their last fifth of training (``data.late_rises``, the mean over their seeds),
+    so that a larger budget could move its verdict; None when none did, or when the claim reads
+    nothing of how a run ended."""
+    if c.kind in READS_NO_RUNS_END or data.runs.empty:
+        return None
+    rises = late_rises(runs_read(c, data))
+    rising = rises[rises["mean_late_rise"] >= MIN_EFFECT]
+    if rising.empty:
+        return None
+    kinds = "; ".join(
+        f"{_kind_label(kind)} +{kind.mean_late_rise:.3f} ({kind.seeds} seeds)"
+        for kind in rising.itertuples()
+    )
+    return f"{kinds}: of the reward ceiling, over the last fifth of training"
+
+
 def claims_table(profile: str, seeds: Iterable[int], root=None) -> pd.DataFrame:
     """One row per claim of ``paper.CLAIMS``, judged on the store's runs of ``seeds``, then a
     row per stairs claim judged on the runs that read h as a flight's rise (``h_reading``).
     A claim with a second reading of what it measures is also judged under it
-    (``second_reading``)."""
+    (``second_reading``); the kinds of run behind a verdict that were still learning when their
+    budget ran out are named beside it (``still_learning``)."""
     data = study_data(profile, seeds, root)
     flight = data.of_h_reading("flight")
     beside = aggregate_notes(aggregates(data))
@@ -603,6 +669,7 @@ def claims_table(profile: str, seeds: Iterable[int], root=None) -> pd.DataFrame:
             "h_reading": DEFAULT_H_READING,
             "aggregate": beside.get(c.key),
             "second_reading": second_reading(c, data),
+            "still_learning": still_learning(c, data),
         }
         for c in paper.CLAIMS
     ]
@@ -611,6 +678,7 @@ def claims_table(profile: str, seeds: Iterable[int], root=None) -> pd.DataFrame:
             **judge(c, flight),
             "h_reading": "flight",
             "second_reading": second_reading(c, flight),
+            "still_learning": still_learning(c, flight),
         }
         for c in h_reading_claims()
     ]

@@ -297,11 +297,14 @@ def table5(profile: str, seeds: Iterable[int], root=None) -> pd.DataFrame:
 # -- what the claims are judged on -----------------------------------------------------------
 RUN_KEYS = ("group", "terrain", "algorithm", "desired_speed_m_s", "pushes", "seed", "h_reading")
 """Columns that identify a run of the study grid in ``StudyData.runs`` and ``.walks``."""
+RUN_KINDS = tuple(k for k in RUN_KEYS if k != "seed")
+"""What one kind of run is, whatever its seed."""
 
 
 RUN_COLUMNS = (
     "final_reward",
     "reward_ceiling",
+    "late_rise",
     "success",
     "tested_success",
     "mean_action_reward",
@@ -389,18 +392,14 @@ class StudyData:
         return StudyData(self.profile, only(self.runs), only(self.walks), {})
 
 
-LATE_RISE_KINDS = ("group", "terrain", "h_reading", "algorithm", "desired_speed_m_s", "pushes")
-"""What one kind of run is, over its seeds: the columns of ``late_rises``' rows."""
-
-
 def late_rises(runs: pd.DataFrame) -> pd.DataFrame:
     """Whether each kind of run of ``StudyData.runs`` had levelled off when its budget ran out:
     its seeds' late rises (``_late_rise``, of the reward ceiling), their mean and largest, the
     kinds still rising most first."""
     if runs.empty:
-        return pd.DataFrame(columns=[*LATE_RISE_KINDS, "seeds", "mean_late_rise", "max_late_rise"])
+        return pd.DataFrame(columns=[*RUN_KINDS, "seeds", "mean_late_rise", "max_late_rise"])
     table = (
-        runs.groupby(list(LATE_RISE_KINDS))["late_rise"]
+        runs.groupby(list(RUN_KINDS))["late_rise"]
         .agg(seeds="count", mean_late_rise="mean", max_late_rise="max")
         .reset_index()
     )
