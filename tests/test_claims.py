@@ -35,6 +35,7 @@ def test_claims_on_an_empty_store_are_not_yet_run(tmp_path):
     second = table.set_index("key")["second_reading"]
     assert second["group2_succeeds_complex"] == "success read on the walking test — not yet run"
     assert second["algorithm_order"] == "reward read with the mean action — not yet run"
+    assert second["reference_gain_flat"] == "reward read with the mean action — not yet run"
     assert table["still_learning"].isna().all()
     row = table.set_index("key").loc["observation_gain_flat"]
     assert row["shown_in"] == "figures/fig5b_quick.png;notebooks/05_training_rewards_quick.ipynb"
@@ -148,6 +149,20 @@ def test_reward_gain_on_every_terrain_is_incomplete_until_each_is_run():
     assert row["verdict"] == "reproduced (1 seed: indicative)" and row["seeds"] == 1
 
 
+def test_a_reward_gain_is_read_again_on_the_mean_action_return():
+    """Sampling its actions group 2 ends 30 % above group 1, short of the paper's +147 %;
+    taking their mean it ends 160 % above: the size depends on the reading."""
+    runs = [
+        _run(g, "flat", s, final_reward=trained + s, mean_action_reward=mean + s)
+        for g, trained, mean in ((2, 370, 600), (1, 285, 230))
+        for s in range(3)
+    ]
+    verdict, second = _read_twice("reference_gain_flat", runs)
+    assert verdict == "partly"
+    assert second.startswith("reward read with the mean action — reproduced: flat: 601.0 vs 231.0")
+    assert second.endswith("+160% (paper +147%)")
+
+
 @pytest.mark.parametrize(
     ("successes", "verdict"),
     [
@@ -178,7 +193,7 @@ def test_success_is_read_again_on_the_walking_test_of_each_run_tested():
     )
     assert tested.endswith("upstairs_downslope: 0/2 seeds succeed")
     study = StudyData("quick", pd.DataFrame(runs))
-    assert claims.second_reading(paper.claim("reference_gain_flat"), study) is None
+    assert claims.second_reading(paper.claim("walks_upslope_downstairs"), study) is None
 
 
 def test_a_claimed_failure_is_reproduced_by_failing():

@@ -217,6 +217,23 @@ def test_the_study_under_a_reading_adds_the_default_runs_where_h_shapes_nothing(
     assert len(data.StudyData("quick", runs).of_h_reading("riser").runs) == 4
 
 
+def test_fig5e_is_read_again_with_the_mean_action_of_every_complete_fig5_run(monkeypatch):
+    complete = {(1, "flat", "riser", 0): 283.0, (2, "up_downstairs", "flight", 1): 220.0}
+    monkeypatch.setattr(
+        data,
+        "final_reward",
+        lambda c, root=None: complete.get((c.group, c.terrain, c.h_reading, c.seed)),
+    )
+    monkeypatch.setattr(data, "mean_action_reward", lambda c, root=None: 400.0 + c.group)
+    table = data.mean_action_rewards("quick", [0, 1])
+    keys = ["group", "terrain", "h_reading", "seed", "final_reward", "mean_action_reward"]
+    assert table[keys].values.tolist() == [
+        [1, "flat", "riser", 0, 283.0, 401.0],
+        [2, "up_downstairs", "flight", 1, 220.0, 402.0],
+    ]
+    assert table["reward_ceiling"].tolist() == [675.0, 675.0]
+
+
 def test_table5_is_the_mean_over_the_seeds_each_algorithm_has(monkeypatch):
     """Table 5's row per algorithm: our means over the complete runs, read from the training
     episodes and from the mean action, beside the paper's value, rounded as the study's other

@@ -11,7 +11,13 @@ import pytest
 from evogait.learn.config import make_run_config
 from evogait.store import REPO_ROOT, RunFolder
 from evogait.study import pipeline
-from evogait.study.experiments import STUDY_SEEDS, TERRAIN_READINGS, grid_progress, study_grid
+from evogait.study.experiments import (
+    STUDY_SEEDS,
+    TERRAIN_READINGS,
+    fig5_runs,
+    grid_progress,
+    study_grid,
+)
 from evogait.study.pipeline import reproduce
 from evogait.study.stats import MIN_SEEDS
 
@@ -34,6 +40,9 @@ def test_grid_covers_the_papers_comparisons():
     pairs = {(c.terrain, c.h_reading) for c in grid[:36]}  # what the analyses enumerate
     assert pairs == set(TERRAIN_READINGS) and len(TERRAIN_READINGS) == 7 + 2
     assert len(STUDY_SEEDS) == MIN_SEEDS  # the study's seeds give verdicts that are not indicative
+    fig5 = [c for c in grid if c.group in (0, 1, 2, 5) and c.algorithm == "sac"]
+    fig5 = [c for c in fig5 if c.env.desired_speed_m_s == 0.5 and not c.env.pushes]
+    assert fig5_runs("smoke", (0, 1)) == fig5 and len(fig5) == 2 * (4 * 7 + 4)
 
 
 def test_grid_progress_lists_the_grid_in_order_with_each_runs_status(smoke_store, tmp_path):

@@ -577,12 +577,16 @@ SECOND_READINGS: dict[str, tuple[str, Callable[[StudyData], StudyData]]] = {
         kind: ("success read on the walking test", StudyData.with_tested_success)
         for kind in SUCCESS_KINDS
     },
-    "algorithm_order": ("reward read with the mean action", StudyData.with_mean_action_reward),
+    **{
+        kind: ("reward read with the mean action", StudyData.with_mean_action_reward)
+        for kind in ("reward_gain", "algorithm_order")
+    },
 }
 """Claim kind → the other reading of what it measures (its name, the study read that way):
 success on each run's walking test (the policy's mean action) instead of its training
-episodes, and Table 5's reward as the final policy's mean-action return instead of the training
-episodes' (which sample SAC's actions at α = 0.2 and add DDPG's and TD3's noise)."""
+episodes, and the reward (§4.2's and §4.3's gains, Table 5's order) as the final policy's
+mean-action return instead of the training episodes' (which sample SAC's actions at α = 0.2
+and add DDPG's and TD3's noise)."""
 
 
 def second_reading(c: paper.Claim, data: StudyData) -> str | None:

@@ -29,7 +29,7 @@ from evogait.learn.config import PROFILES, RunConfig, make_run_config
 from evogait.sim.measures import FEATURE_COUNTS
 from evogait.sim.terrain import DEFAULT_H_READING, shaped_by_h
 from evogait.store import RunFolder, machine_label, read_json, results_root
-from evogait.study.experiments import study_grid
+from evogait.study.experiments import fig5_runs, study_grid
 from evogait.study.stats import mean_interval
 
 FINAL_WINDOW = 0.2
@@ -148,6 +148,27 @@ def mean_action_reward(config: RunConfig, root=None, compute: bool = True) -> fl
         return None
     record = walking_record(config, root, MEAN_ACTION_TEST, compute=compute, measures=("return",))
     return None if record is None else float(np.mean([e["return"] for e in record["per_episode"]]))
+
+
+def mean_action_rewards(profile: str, seeds: Iterable[int], root=None) -> pd.DataFrame:
+    """Fig. 5(e) read twice: each complete run of Fig. 5 (``experiments.fig5_runs``) with its
+    final reward beside its final policy's mean-action return (``mean_action_reward``, the test
+    run and recorded where missing), and its reward ceiling."""
+    rows = []
+    for config in fig5_runs(profile, tuple(seeds)):
+        reward = final_reward(config, root)
+        if reward is None:
+            continue
+        rows.append(
+            {
+                **_run_keys(config),
+                "run_id": config.run_id,
+                "final_reward": reward,
+                "mean_action_reward": mean_action_reward(config, root),
+                "reward_ceiling": reward_ceiling(config),
+            }
+        )
+    return pd.DataFrame(rows)
 
 
 def _success_in_test(record: dict[str, Any], config: RunConfig) -> bool:

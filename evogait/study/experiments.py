@@ -38,14 +38,10 @@ two blocks): each Fig. 5 terrain with h read as one riser, the ascents of stairs
 read as a flight's rise."""
 
 
-def study_grid(profile: str, seeds: tuple[int, ...] = (0,)) -> list[RunConfig]:
-    """Every run the study needs, ordered by claim so that a campaign fills the claims table one
-    claim at a time with every seed: groups 1 and 2 on the Fig. 5 terrains (§4.3, the central
-    claim) and again on the stairs with h read as a flight's rise (``H_READING_TERRAINS``),
-    groups 0 and 5 there (§4.2, §4.5, §5; Fig. 5(b), (d), (e)), groups 3 and 4 on the
-    update-rule terrains (§4.4, Fig. 5f), DDPG and TD3 in group 2 on flat ground (Table 5), and
-    group 2 at 1.5 and 2.5 m/s and with pushes (§4.6, Fig. 6b-g)."""
-    blocks: list[Callable[[int], list[RunConfig]]] = [
+def _grid_blocks(profile: str) -> list[Callable[[int], list[RunConfig]]]:
+    """``study_grid``'s blocks, each a seed's runs of one claim or figure; the first
+    ``FIG5_BLOCKS`` are Fig. 5(b)-(e)'s."""
+    return [
         lambda s: [make_run_config(g, t, s, profile) for g in (1, 2) for t in FIG5_TERRAINS],
         lambda s: [
             make_run_config(g, t, s, profile, h_reading="flight")
@@ -63,6 +59,26 @@ def study_grid(profile: str, seeds: tuple[int, ...] = (0,)) -> list[RunConfig]:
             make_run_config(2, "flat", s, profile, pushes=True),
         ],
     ]
+
+
+FIG5_BLOCKS = 3
+"""Groups 1 and 2 on the Fig. 5 terrains, again on the stairs with h read as a flight's rise,
+and groups 0 and 5 on the Fig. 5 terrains: the runs of Fig. 5(b)-(e)."""
+
+
+def study_grid(profile: str, seeds: tuple[int, ...] = (0,)) -> list[RunConfig]:
+    """Every run the study needs, ordered by claim so that a campaign fills the claims table one
+    claim at a time with every seed: groups 1 and 2 on the Fig. 5 terrains (§4.3, the central
+    claim) and again on the stairs with h read as a flight's rise (``H_READING_TERRAINS``),
+    groups 0 and 5 there (§4.2, §4.5, §5; Fig. 5(b), (d), (e)), groups 3 and 4 on the
+    update-rule terrains (§4.4, Fig. 5f), DDPG and TD3 in group 2 on flat ground (Table 5), and
+    group 2 at 1.5 and 2.5 m/s and with pushes (§4.6, Fig. 6b-g)."""
+    return [config for block in _grid_blocks(profile) for seed in seeds for config in block(seed)]
+
+
+def fig5_runs(profile: str, seeds: tuple[int, ...] = (0,)) -> list[RunConfig]:
+    """The runs of Fig. 5(b)-(e) (``FIG5_BLOCKS``), in ``study_grid``'s order."""
+    blocks = _grid_blocks(profile)[:FIG5_BLOCKS]
     return [config for block in blocks for seed in seeds for config in block(seed)]
 
 
