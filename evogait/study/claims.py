@@ -449,7 +449,6 @@ def judge_algorithm_order(c: paper.Claim, data: StudyData) -> list[Part]:
     """SAC beats DDPG and DDPG beats TD3 in the runs' ``final_reward`` (group 2, flat), paired
     over seeds: the training episodes' return, or the mean action's where the study is read so
     (``StudyData.with_mean_action_reward``)."""
-    order = ALGORITHM_ORDER
     return [
         _gain_part(
             f"{a.upper()} > {b.upper()}",
@@ -461,7 +460,7 @@ def judge_algorithm_order(c: paper.Claim, data: StudyData) -> list[Part]:
                 {"group": 2, "terrain": "flat", "algorithm": b},
             ),
         )
-        for a, b in zip(order, order[1:], strict=False)
+        for a, b in zip(ALGORITHM_ORDER, ALGORITHM_ORDER[1:], strict=False)
     ]
 
 

@@ -73,12 +73,18 @@ def study_grid(profile: str, seeds: tuple[int, ...] = (0,)) -> list[RunConfig]:
     groups 0 and 5 there (§4.2, §4.5, §5; Fig. 5(b), (d), (e)), groups 3 and 4 on the
     update-rule terrains (§4.4, Fig. 5f), DDPG and TD3 in group 2 on flat ground (Table 5), and
     group 2 at 1.5 and 2.5 m/s and with pushes (§4.6, Fig. 6b-g)."""
-    return [config for block in _grid_blocks(profile) for seed in seeds for config in block(seed)]
+    return _runs_of(_grid_blocks(profile), seeds)
 
 
 def fig5_runs(profile: str, seeds: tuple[int, ...] = (0,)) -> list[RunConfig]:
     """The runs of Fig. 5(b)-(e) (``FIG5_BLOCKS``), in ``study_grid``'s order."""
-    blocks = _grid_blocks(profile)[:FIG5_BLOCKS]
+    return _runs_of(_grid_blocks(profile)[:FIG5_BLOCKS], seeds)
+
+
+def _runs_of(
+    blocks: list[Callable[[int], list[RunConfig]]], seeds: tuple[int, ...]
+) -> list[RunConfig]:
+    """Each block's runs for every seed, block by block."""
     return [config for block in blocks for seed in seeds for config in block(seed)]
 
 
