@@ -234,6 +234,28 @@ def test_fig5e_is_read_again_with_the_mean_action_of_every_complete_fig5_run(mon
     assert table["reward_ceiling"].tolist() == [675.0, 675.0]
 
 
+def test_budget_pairs_set_each_run_trained_under_both_budgets_side_by_side(monkeypatch):
+    quick, paper = (make_run_config(2, "upslope_downstairs", 0, p) for p in ("quick", "paper"))
+    alone = make_run_config(1, "flat", 0, "quick")  # no paper twin: left out
+    tables = {
+        "quick": pd.DataFrame(
+            [
+                {"run_id": quick.run_id, "final_reward": 221.4, "late_rise": 0.03, "falls": 0},
+                {"run_id": alone.run_id, "final_reward": 286.2, "late_rise": 0.01, "falls": 0},
+            ]
+        ),
+        "paper": pd.DataFrame([{"run_id": paper.run_id, "final_reward": 300.0, "falls": 1}]),
+    }
+    monkeypatch.setattr(data, "runs_table", lambda profile, seeds, root=None: tables[profile])
+    pairs = data.budget_pairs((0,))
+    assert len(pairs) == 1
+    row = pairs.iloc[0]
+    assert (row["group"], row["terrain"], row["seed"]) == (2, "upslope_downstairs", 0)
+    assert (row["quick_final_reward"], row["paper_final_reward"]) == (221.4, 300.0)
+    assert (row["quick_falls"], row["paper_falls"]) == (0, 1)
+    assert row["quick_late_rise"] == 0.03 and pd.isna(row["paper_late_rise"])  # not recorded
+
+
 def test_table5_is_the_mean_over_the_seeds_each_algorithm_has(monkeypatch):
     """Table 5's row per algorithm: our means over the complete runs, read from the training
     episodes and from the mean action, beside the paper's value, rounded as the study's other

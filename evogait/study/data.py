@@ -589,3 +589,42 @@ def runs_table(profile: str, seeds: Iterable[int], root=None) -> pd.DataFrame:
             )
         rows.append(entry)
     return (pd.DataFrame(rows) if rows else pd.DataFrame(columns=RUNS_TABLE_COLUMNS)).round(3)
+
+
+BUDGETS = ("quick", "paper")
+"""The two budgets a kind of run is trained under: 15 % of the paper's steps, and the paper's."""
+
+
+BUDGET_COMPARED = (
+    "final_reward",
+    "of_ceiling",
+    "late_rise",
+    "success",
+    "falls",
+    "mean_speed_m_s",
+    "distance_m",
+    "mean_power_w",
+    "tested_success",
+)
+"""The columns of ``runs_table`` that ``budget_pairs`` sets side by side."""
+
+
+def budget_pairs(seeds: Iterable[int], root=None) -> pd.DataFrame:
+    """Each run of the study grid complete under both budgets (``BUDGETS``), the two side by
+    side: its final reward, late rise and success, and its 20 s walking test where recorded
+    (``runs_table``), so a reader sees where the paper's budget changes what the quick one
+    found. Runs pair by their place in ``study_grid``, which is the same under every profile."""
+    seeds = tuple(seeds)
+    tables = {b: runs_table(b, seeds, root).set_index("run_id") for b in BUDGETS}
+    grids = (study_grid(b, seeds) for b in BUDGETS)
+    rows = []
+    for configs in zip(*grids, strict=True):
+        if not all(c.run_id in tables[b].index for b, c in zip(BUDGETS, configs, strict=True)):
+            continue
+        row: dict[str, Any] = _run_keys(configs[0])
+        for budget, config in zip(BUDGETS, configs, strict=True):
+            run = tables[budget].loc[config.run_id]
+            row.update({f"{budget}_{k}": run.get(k) for k in BUDGET_COMPARED})
+        rows.append(row)
+    compared = [f"{b}_{k}" for b in BUDGETS for k in BUDGET_COMPARED]
+    return pd.DataFrame(rows, columns=[*RUN_KEYS, *compared])
