@@ -81,6 +81,7 @@ def make_store(root: Path) -> Path:
                 "key": "reference_gain_flat",
                 "interpretations": "28;38",
                 "h_reading": "riser",
+                "still_learning": "group 1 on flat +0.080 (1 seeds): of the reward ceiling",
             },
             {
                 "claim": CLAIM_ESCAPED,
@@ -200,11 +201,11 @@ def test_the_front_page_counts_verdicts_and_names_the_departures(built: Path):
     counts = re.search(r'<table id="verdict-counts">.*?</table>', page, re.S).group(0)
     quick = re.search(r"<tr><td>quick</td>(.*?)</tr>", counts).group(1)
     # reproduced, partly, not reproduced, contradicted, incomplete, not yet run, not a result,
-    # unrecognised, all, of them indicative
-    counted = ["1", "0", "1", "0", "0", "1", "0", "0", "3", "1"]
+    # unrecognised, all, of them indicative, resting on runs still learning
+    counted = ["1", "0", "1", "0", "0", "1", "0", "0", "3", "1", "1"]
     assert re.findall(r"<td>(\d+)</td>", quick) == counted
     smoke = re.search(r"<tr><td>smoke</td>(.*?)</tr>", counts).group(1)
-    assert re.findall(r"<td>(\d+)</td>", smoke)[-3:] == ["1", "1", "0"]  # "n/a": unrecognised
+    assert re.findall(r"<td>(\d+)</td>", smoke)[-4:] == ["1", "1", "0", "0"]  # "n/a": unknown
     departures = page[page.index("departures that matter most") :]
     # 38 rests under two claims, 8, 28 and 37 under one each: 38 comes first
     numbers = re.findall(r'href="interpretations.html#interpretation-(\d+)"', departures)
@@ -212,6 +213,7 @@ def test_the_front_page_counts_verdicts_and_names_the_departures(built: Path):
     assert "(2 claims rest on it)" in departures
     findings = page[page.index("What the runs show so far") : page.index("section by section")]
     assert "section-4.3.html#claim-quick-reference_gain_flat" in findings
+    assert findings.count("runs behind it were still learning at the end") == 1
     assert "observation_gain_flat" not in findings  # not yet run: not a finding
     assert "1 claim row of no results section" in page  # the smoke table's §1
     assert "3 rows in its claims table" in page
@@ -229,6 +231,7 @@ def test_a_section_page_shows_each_claim_with_its_evidence(built: Path):
     assert 'class="claim-figure"' in article and 'src="../figures/fig5b_quick.png"' in article
     assert f'src="../videos/{RUN_ID}.gif"' in article and RUN_ID in article
     assert 'href="interpretations.html#interpretation-28"' in article
+    assert "<th>Still learning at the end</th><td>group 1 on flat +0.080" in article
     assert 'href="notebooks/05_training_rewards_quick.html"' in article
     assert "fig5b_quick.png" not in article.split("Notebooks and tables")[1].split("</p>")[0]
     footer = page[page.index('<footer class="provenance">') :]

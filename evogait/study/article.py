@@ -337,7 +337,8 @@ def _order(profile: str) -> tuple[int, str]:
 def _verdict_counts(rows: Sequence[ClaimRow]) -> str:
     """The verdict counts per profile: a stacked-bar chart (inline SVG) and its numbers, with
     how many of each profile's verdicts rest on fewer than three seeds (``stats.verdict``'s
-    "indicative" mark: a 1-seed "reproduced" counts under "reproduced" in the bars)."""
+    "indicative" mark: a 1-seed "reproduced" counts under "reproduced" in the bars) and how
+    many on runs still learning when their budget ran out (``claims.still_learning``)."""
     counts = {p: Counter(r.category for r in rows if r.profile == p) for p in _profiles(rows)}
     if not counts:
         return nothing()
@@ -378,10 +379,23 @@ def _verdict_counts(rows: Sequence[ClaimRow]) -> str:
         "<title>Verdict counts per profile</title>" + "".join(shapes) + "</svg>"
     )
     indicative = Counter(r.profile for r in rows if "indicative" in r.verdict)
+    learning = Counter(r.profile for r in rows if r.still_learning)
     numbers = table(
-        ["profile", *VERDICT_CATEGORIES, "claim rows", "of them indicative (under 3 seeds)"],
         [
-            [p, *(c.get(k, 0) for k in VERDICT_CATEGORIES), sum(c.values()), indicative[p]]
+            "profile",
+            *VERDICT_CATEGORIES,
+            "claim rows",
+            "of them indicative (under 3 seeds)",
+            "resting on runs still learning at the end",
+        ],
+        [
+            [
+                p,
+                *(c.get(k, 0) for k in VERDICT_CATEGORIES),
+                sum(c.values()),
+                indicative[p],
+                learning[p],
+            ]
             for p, c in counts.items()
         ],
         table_id="verdict-counts",
@@ -405,7 +419,9 @@ def _findings(rows: Sequence[ClaimRow]) -> str:
         items.append(
             f'<li><span class="badge verdict-{verdict_kind(r.verdict)}">{text(r.verdict)}</span> '
             f'{link(target, r.claim)} <span class="caption">({text(r.profile)}, '
-            f"{text(r.where)}; paper: {text(r.paper)}; ours: {text(r.ours)})</span></li>"
+            f"{text(r.where)}; paper: {text(r.paper)}; ours: {text(r.ours)}"
+            f"{'; runs behind it were still learning at the end' if r.still_learning else ''})"
+            "</span></li>"
         )
     return f'<ul class="findings">{"".join(items)}</ul>'
 
