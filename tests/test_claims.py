@@ -96,6 +96,8 @@ def test_a_claim_names_the_runs_behind_it_still_learning_when_their_budget_ran_o
     runs += [_run(2, "flat", s, late_rise=0.0) for s in range(3)]
     runs += [_run(2, "flat", s, algorithm="ddpg", late_rise=0.2) for s in range(3)]
     runs += [_run(2, "upslope_downstairs", s, late_rise=0.09) for s in range(3)]
+    runs += [_run(2, "flat", s, desired_speed_m_s=2.5, late_rise=0.07) for s in range(3)]
+    runs += [_run(2, "flat", s, pushes=True, late_rise=0.06) for s in range(3)]
     study = StudyData("quick", pd.DataFrame(runs))
     after = ": of the reward ceiling, over the last fifth of training"
     everywhere = claims.still_learning(paper.claim("reference_gain_everywhere"), study)
@@ -106,6 +108,10 @@ def test_a_claim_names_the_runs_behind_it_still_learning_when_their_budget_ran_o
     assert order == f"group 2 on flat, DDPG +0.200 (3 seeds){after}"
     walks = claims.still_learning(paper.claim("walks_upslope_downstairs"), study)
     assert walks == f"group 2 on upslope_downstairs +0.090 (3 seeds){after}"
+    speeds = claims.still_learning(paper.claim("speed_tracking"), study)
+    assert speeds == f"group 2 on flat, 2.5 m/s +0.070 (3 seeds){after}"
+    pushes = claims.still_learning(paper.claim("pushes_stabler"), study)
+    assert pushes == f"group 2 on flat, with pushes +0.060 (3 seeds){after}"
     assert claims.still_learning(paper.claim("reward_constituents"), study) is None  # early shares
 
 
