@@ -322,8 +322,10 @@ def _what_was_done(
         return nothing("No claims table and no complete run in the store yet.")
     return (
         "<p>Each profile runs the paper's protocol at a training budget; verdicts are given per "
-        "profile, from every seed the store holds, with bootstrap intervals "
-        f"({link(RULES_PAGE, 'the verdict rules')}; "
+        "profile, from every seed the store holds, with bootstrap intervals (over 3 seeds an "
+        "interval above 0 asks that every seed's difference be above 0: a screen chance passes "
+        "one time in eight, not a calibrated test; "
+        f"{link(RULES_PAGE, 'the verdict rules')}; "
         f"{_interpretation_link(VERDICT_RULES_ROW, topics)}); below three seeds a verdict is "
         "marked indicative, and a smoke profile's numbers are never a result.</p>"
         f'<ul class="compact">{"".join(items)}</ul>'
