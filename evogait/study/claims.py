@@ -644,7 +644,7 @@ def still_learning(c: paper.Claim, data: StudyData) -> str | None:
     ceiling over their last fifth of training (``data.late_rises``, the mean over their seeds),
     so that a larger budget could move its verdict; None when none did, or when the claim reads
     nothing of how a run ended."""
-    if c.kind in READS_NO_RUNS_END or data.runs.empty:
+    if c.kind in READS_NO_RUNS_END:
         return None
     rises = late_rises(runs_read(c, data))
     rising = rises[rises["mean_late_rise"] >= MIN_EFFECT]

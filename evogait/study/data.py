@@ -615,7 +615,12 @@ def budget_pairs(seeds: Iterable[int], root=None) -> pd.DataFrame:
     (``runs_table``), so a reader sees where the paper's budget changes what the quick one
     found. Runs pair by their place in ``study_grid``, which is the same under every profile."""
     seeds = tuple(seeds)
-    tables = {b: runs_table(b, seeds, root).set_index("run_id") for b in BUDGETS}
+    compared = [f"{b}_{k}" for b in BUDGETS for k in BUDGET_COMPARED]
+    tables: dict[str, pd.DataFrame] = {}
+    for budget in reversed(BUDGETS):  # the paper's first: without a paper run, nothing pairs
+        tables[budget] = runs_table(budget, seeds, root).set_index("run_id")
+        if tables[budget].empty:
+            return pd.DataFrame(columns=[*RUN_KEYS, *compared])
     grids = (study_grid(b, seeds) for b in BUDGETS)
     rows = []
     for configs in zip(*grids, strict=True):
@@ -626,5 +631,4 @@ def budget_pairs(seeds: Iterable[int], root=None) -> pd.DataFrame:
             run = tables[budget].loc[config.run_id]
             row.update({f"{budget}_{k}": run.get(k) for k in BUDGET_COMPARED})
         rows.append(row)
-    compared = [f"{b}_{k}" for b in BUDGETS for k in BUDGET_COMPARED]
     return pd.DataFrame(rows, columns=[*RUN_KEYS, *compared])
