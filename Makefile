@@ -36,17 +36,24 @@ browser: ## Debian's chromium and chromium-driver for the report's browser test,
 	$$sudo env DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends \
 	  $(BROWSER_PACKAGES) || { echo "error: could not install $(BROWSER_PACKAGES)" >&2; exit 1; }
 
-test: $(STAMP) browser ## what CI runs: fast unit tests, every notebook under nbval, a smoke reproduce and checks of its store
-	$(PY) -m pytest -m "not slow" -q -n auto
+# after the unit tests: every notebook under nbval against an empty store, then a smoke
+# reproduce into a temporary store and the checks of what it holds
+define NOTEBOOKS_AND_SMOKE_STORE
 	@store=$$(mktemp -d) && trap 'rm -rf "$$store"' EXIT && \
 	  echo "notebooks under nbval, store $$store" && \
 	  EVOGAIT_RESULTS=$$store $(PY) -m pytest --nbval-lax -q -p no:cacheprovider notebooks/ && \
 	  echo "make reproduce PROFILE=smoke into $$store/smoke" && \
 	  $(PY) -m evogait reproduce --profile smoke --results "$$store/smoke" && \
 	  EVOGAIT_SMOKE_STORE=$$store/smoke $(PY) -m pytest -q -p no:cacheprovider tests/test_smoke_store.py
+endef
 
-test-all: $(STAMP) browser ## every test, the slow ones included
+test: $(STAMP) browser ## what CI runs: fast unit tests, every notebook under nbval, a smoke reproduce and checks of its store
+	$(PY) -m pytest -m "not slow" -q -n auto
+	$(NOTEBOOKS_AND_SMOKE_STORE)
+
+test-all: $(STAMP) browser ## what make test runs, with the slow unit tests
 	$(PY) -m pytest -q -n auto
+	$(NOTEBOOKS_AND_SMOKE_STORE)
 
 reproduce: $(STAMP) ## the study: PROFILE=smoke|quick|paper SEEDS="0 1 2" ONLY="g2-flat ..." WORKERS=n
 	$(PY) -m evogait reproduce --profile $(PROFILE) --seeds $(SEEDS) $(if $(ONLY),--only $(ONLY)) $(if $(WORKERS),--workers $(WORKERS))
