@@ -521,6 +521,22 @@ def test_algorithm_order(rewards, verdict):
     assert _judge("algorithm_order", runs)["verdict"] == verdict
 
 
+def test_a_gain_with_one_side_run_names_the_side_it_waits_for():
+    """Group 2's runs are in and group 1's are not: the claim is incomplete, not "not yet
+    run", and says which group it waits for; so does Table 5's order with SAC's runs alone."""
+    row = _judge("reference_gain_flat", [_run(2, "flat", s, final_reward=300.0) for s in range(3)])
+    assert row["verdict"] == "incomplete: 1 of 1 parts not yet run"
+    assert row["ours"] == "flat: group 1 not yet run"
+    sac = [_run(2, "flat", s, final_reward=500.0) for s in range(3)]
+    row = _judge("algorithm_order", sac)
+    assert row["verdict"] == "incomplete: 2 of 2 parts not yet run"
+    assert row["ours"] == "SAC > DDPG: DDPG not yet run"
+    other_seed = [*sac, _run(2, "flat", 5, algorithm="ddpg", final_reward=300.0)]
+    assert _judge("algorithm_order", other_seed)["ours"].startswith(
+        "SAC > DDPG: no seed with both sides' final_reward"
+    )
+
+
 def test_the_algorithm_order_is_read_again_on_the_mean_action_return():
     """SAC's training episodes sample its actions and lose to DDPG's and TD3's; taking each
     final policy's mean action SAC comes first: the two readings disagree. A run whose

@@ -52,7 +52,9 @@ def test_late_rises_rank_the_kinds_of_run_still_learning_first():
     )
     rises = data.late_rises(runs)
     assert list(rises["terrain"]) == ["up_downslope", "flat"]
-    assert rises.iloc[1][["seeds", "mean_late_rise", "max_late_rise"]].tolist() == [2, 0.02, 0.03]
+    assert rises.iloc[1][["seeds", "mean_late_rise", "max_late_rise"]].tolist() == pytest.approx(
+        [2, 0.02, 0.03]
+    )
     assert data.late_rises(runs.iloc[:0]).empty
 
 

@@ -112,3 +112,13 @@ def test_stratified_bootstrap_keeps_the_tasks_and_brackets_the_estimate():
 def test_a_part_with_an_unknown_outcome_is_refused():
     with pytest.raises(ValueError, match=r"unknown outcome 'hold'; choose one of \('holds'"):
         Part("flat", "hold")
+
+
+@pytest.mark.parametrize(
+    ("share", "outcome"),
+    [(8 / 10, "holds"), (4 / 5, "holds"), (0.79, "short"), (0.21, "short"), (2 / 10, "opposite")],
+)
+def test_a_share_on_a_bound_falls_on_its_side(share, outcome):
+    """2 of 10 episodes is 1 − 0.8 to the rule, though not to floating point (0.19999…)."""
+    assert 1 - stats.SHARE != 0.2
+    assert stats.share_outcome(share) == outcome

@@ -6,7 +6,7 @@ aggregates across terrains beside §4.3's and §4.5's claims, and the claims tab
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import replace
 from itertools import product
 from typing import Any
@@ -141,11 +141,26 @@ def _paired(data: StudyData, value: str, scale: str, a: dict, b: dict) -> pd.Dat
     return out.dropna()
 
 
-def _gain_part(label: str, pairs: pd.DataFrame, paper_gain: float | None = None) -> Part:
-    """A paired gain of a over b in units of the ceiling; against the paper's relative gain
-    where the baseline is large enough for a relative gain to mean something."""
+def _gain_part(
+    label: str,
+    data: StudyData,
+    value: str,
+    scale: str,
+    sides: Mapping[str, dict],
+    paper_gain: float | None = None,
+) -> Part:
+    """A paired gain in ``value`` of the first of ``sides`` (named run selections: new, old)
+    over the second, in units of the ``scale`` column's ceiling; against the paper's relative
+    gain where the baseline is large enough for a relative gain to mean something. Without
+    pairs, when either side has runs, the part says what is missing: the side not yet run, or
+    a seed with both sides' ``value``."""
+    pairs = _paired(data, value, scale, *sides.values())
     if pairs.empty:
-        return Part(label, None)
+        waiting = [name for name, runs in sides.items() if _select(data.runs, **runs).empty]
+        if len(waiting) == len(sides):
+            return Part(label, None)
+        missing = f"{waiting[0]} not yet run" if waiting else f"no seed with both sides' {value}"
+        return Part(label, None, f"{label}: {missing}")
     outcome, text = compare((pairs["a"] - pairs["b"]) / pairs["scale"], MIN_EFFECT)
     a, b, ceiling = pairs["a"].mean(), pairs["b"].mean(), pairs["scale"].mean()
     text = f"{label}: {a:.1f} vs {b:.1f}; gain ÷ ceiling {ceiling:.0f}: {text}"
@@ -170,7 +185,13 @@ def _gain_parts(
     return [
         _gain_part(
             t,
-            _paired(data, value, scale, {"group": new, "terrain": t}, {"group": old, "terrain": t}),
+            data,
+            value,
+            scale,
+            {
+                f"group {new}": {"group": new, "terrain": t},
+                f"group {old}": {"group": old, "terrain": t},
+            },
             paper_gain,
         )
         for t in c.terrains
@@ -452,13 +473,13 @@ def judge_algorithm_order(c: paper.Claim, data: StudyData) -> list[Part]:
     return [
         _gain_part(
             f"{a.upper()} > {b.upper()}",
-            _paired(
-                data,
-                "final_reward",
-                "reward_ceiling",
-                {"group": 2, "terrain": "flat", "algorithm": a},
-                {"group": 2, "terrain": "flat", "algorithm": b},
-            ),
+            data,
+            "final_reward",
+            "reward_ceiling",
+            {
+                a.upper(): {"group": 2, "terrain": "flat", "algorithm": a},
+                b.upper(): {"group": 2, "terrain": "flat", "algorithm": b},
+            },
         )
         for a, b in zip(ALGORITHM_ORDER, ALGORITHM_ORDER[1:], strict=False)
     ]

@@ -424,7 +424,7 @@ def late_rises(runs: pd.DataFrame) -> pd.DataFrame:
         .agg(seeds="count", mean_late_rise="mean", max_late_rise="max")
         .reset_index()
     )
-    return table.sort_values("mean_late_rise", ascending=False, ignore_index=True).round(3)
+    return table.sort_values("mean_late_rise", ascending=False, ignore_index=True)
 
 
 def parallel_table_path(profile: str, root=None) -> Path:

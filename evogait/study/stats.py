@@ -220,10 +220,11 @@ def compare(
 
 def share_outcome(share: float, opposite: str = "opposite") -> str:
     """A yes/no property over seeds or episodes: holds at ``SHARE`` or more, ``opposite`` at
-    1 − ``SHARE`` or less, "short" between."""
-    if share >= SHARE:
+    1 − ``SHARE`` or less, "short" between (a share on a bound, 2 of 10 say, is on its side,
+    though 1 − 0.8 is 0.19999… in floating point)."""
+    if share >= SHARE or np.isclose(share, SHARE):
         return "holds"
-    return opposite if share <= 1 - SHARE else "short"
+    return opposite if share <= 1 - SHARE or np.isclose(share, 1 - SHARE) else "short"
 
 
 def verdict(parts: Sequence[Part]) -> str:
