@@ -141,6 +141,14 @@ def _paired(data: StudyData, value: str, scale: str, a: dict, b: dict) -> pd.Dat
     return out.dropna()
 
 
+def _waiting_part(label: str, waiting: Sequence[str], sides: int) -> Part:
+    """A part of a comparison of ``sides`` sides whose ``waiting`` ones have no runs yet: no
+    outcome, and with some side in a text naming the first waiting, so that the claim reads
+    incomplete rather than not yet run."""
+    text = f"{label}: {waiting[0]} not yet run" if len(waiting) < sides else ""
+    return Part(label, None, text)
+
+
 def _gain_part(
     label: str,
     data: StudyData,
@@ -157,10 +165,9 @@ def _gain_part(
     pairs = _paired(data, value, scale, *sides.values())
     if pairs.empty:
         waiting = [name for name, runs in sides.items() if _select(data.runs, **runs).empty]
-        if len(waiting) == len(sides):
-            return Part(label, None)
-        missing = f"{waiting[0]} not yet run" if waiting else f"no seed with both sides' {value}"
-        return Part(label, None, f"{label}: {missing}")
+        if waiting:
+            return _waiting_part(label, waiting, len(sides))
+        return Part(label, None, f"{label}: no seed with both sides' {value}")
     outcome, text = compare((pairs["a"] - pairs["b"]) / pairs["scale"], MIN_EFFECT)
     a, b, ceiling = pairs["a"].mean(), pairs["b"].mean(), pairs["scale"].mean()
     text = f"{label}: {a:.1f} vs {b:.1f}; gain ÷ ceiling {ceiling:.0f}: {text}"
@@ -238,9 +245,8 @@ def judge_fails_where_ga_succeeds(c: paper.Claim, data: StudyData) -> list[Part]
         fail_share, n = _success_share(data, failing, t)
         ga_share, m = _success_share(data, ga, t)
         if n == 0 or m == 0:
-            waiting = [g for g, k in ((failing, n), (ga, m)) if k == 0]
-            text = f"{t}: group {waiting[0]} not yet run" if len(waiting) == 1 else ""
-            parts.append(Part(t, None, text))
+            waiting = [f"group {g}" for g, k in ((failing, n), (ga, m)) if k == 0]
+            parts.append(_waiting_part(t, waiting, 2))
             continue
         fails = share_outcome(1 - fail_share)
         outcome = (
